@@ -3,7 +3,15 @@
 if(NOT TARGET dsp_firmware_kf)
   return()
 endif()
-add_executable(vc33-emu main.cpp board.cpp link.cpp)
-target_link_libraries(vc33-emu PRIVATE dsp_firmware_kf dsp_firmware dsp_wire Boost::headers
+# vc33_board: the emulated board (firmware + filter core over a byte-buffer HAL), no I/O of its
+# own, so tests can run the very board code in-process as well as behind vc33-emu's pty or TCP.
+add_library(vc33_board STATIC board.cpp)
+add_library(dsp::vc33_board ALIAS vc33_board)
+target_include_directories(vc33_board PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(vc33_board PUBLIC dsp_firmware_kf dsp_firmware dsp_wire spdlog::spdlog fmt::fmt
+  PRIVATE rig_warnings)
+
+add_executable(vc33-emu main.cpp link.cpp)
+target_link_libraries(vc33-emu PRIVATE vc33_board Boost::headers
   CLI11::CLI11 spdlog::spdlog fmt::fmt Threads::Threads rig_warnings)
 target_compile_definitions(vc33-emu PRIVATE VC33_EMU_VERSION="${RIG_VERSION_STRING}")
