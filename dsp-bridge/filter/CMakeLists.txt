@@ -2,7 +2,7 @@
 # that coexist in one host binary: kf_dbl_ (double reference), kf_f32_ (IEEE single),
 # kf_c3x_ (TMS320C3x model through dsp_c3x). The fourth, kf_nat_ (TI compiler, float = C3x
 # float), is only compiled here as a portability check. dsp_filter_host: the C++ host side
-# (filter design, reference and modelled runners). Docs: docs/filter.md.
+# (filter design, reference and modelled runners, closed-form dynamic response). Docs: docs/filter.md.
 add_library(dsp_filter STATIC kf_dbl.c kf_f32.c kf_c3x.c)
 add_library(dsp::filter ALIAS dsp_filter)
 target_include_directories(dsp_filter PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
@@ -15,7 +15,7 @@ target_link_libraries(dsp_filter_native_check PRIVATE dsp_platform rig_warnings)
 target_include_directories(dsp_filter_native_check PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(dsp_filter_native_check PRIVATE $<$<C_COMPILER_ID:GNU,Clang>:-pedantic -Wdeclaration-after-statement>)
 
-add_library(dsp_filter_host STATIC kf_host.cpp)
+add_library(dsp_filter_host STATIC kf_host.cpp kf_response.cpp)
 add_library(dsp::filter_host ALIAS dsp_filter_host)
 target_include_directories(dsp_filter_host PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(dsp_filter_host PUBLIC dsp_filter Eigen3::Eigen PRIVATE rig_warnings)

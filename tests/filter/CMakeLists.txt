@@ -7,3 +7,5 @@ foreach(src ${RIG_FILTER_TESTS})
     Eigen3::Eigen GTest::gtest_main)
   gtest_discover_tests(filter_${name} DISCOVERY_TIMEOUT 60)
 endforeach()
+# test_kf_response runs tests/filter/kf_response_scipy.py (scipy.signal) where /usr/bin/python3 has it.
+target_compile_definitions(filter_test_kf_response PRIVATE RIG_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
