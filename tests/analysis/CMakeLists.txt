@@ -14,3 +14,7 @@ if(TARGET rig AND TARGET analysis_test_cli)
   target_compile_definitions(analysis_test_cli PRIVATE RIG_CLI_PATH="$<TARGET_FILE:rig>")
   target_link_libraries(analysis_test_cli PRIVATE nlohmann_json::nlohmann_json)
 endif()
+# The dynamics kernels are checked against the configured filter's closed form (dsp-bridge).
+if(TARGET analysis_test_dynamics)
+  target_link_libraries(analysis_test_dynamics PRIVATE dsp::filter_host)
+endif()
