@@ -51,7 +51,6 @@ def figures(argv):
     num, den = sg.ss2tf(A, B, C, D)
     num = num[0]
     # ss2tf gives polynomials in z of degree n: H = (num) / (den); num[0] = D.
-    b = num[:n]  # the trailing coefficient is 0 (H has n - 1 zeros besides z = 0)
     dc = float(np.sum(num) / np.sum(den))
     print("dc", repr(dc))
     print("b", *[repr(float(v)) for v in num])
