@@ -1,0 +1,322 @@
+// The host end of vc33-emu for tests: the emulator process (path VC33_EMU_PATH), a pty/TCP link
+// with the real wire codec, message helpers, the paper configuration and a deterministic record.
+// Shared by the emulator test files (test_emulator.cpp, test_defects.cpp).
+#pragma once
+
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <termios.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdint>
+#include <cstring>
+#include <optional>
+#include <ostream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+extern "C" {
+#include "c3x_float.h"
+#include "kf_core.h"
+#include "wire.h"
+}
+
+namespace emu_test {
+
+using namespace std::chrono_literals;
+using Clock = std::chrono::steady_clock;
+using Bytes = std::vector<std::uint8_t>;
+
+inline constexpr auto kReplyTimeout = 5s;  // generous: ASan builds on a loaded 2-core machine
+
+// ---- the emulator process ----
+
+class Emulator {
+ public:
+  explicit Emulator(const std::vector<std::string>& args) {
+    int out[2];
+    if (::pipe2(out, O_CLOEXEC) != 0) throw std::runtime_error("pipe2");
+    std::vector<std::string> argv_s{VC33_EMU_PATH};
+    argv_s.insert(argv_s.end(), args.begin(), args.end());
+    std::vector<char*> argv;
+    for (auto& a : argv_s) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    pid_ = ::fork();
+    if (pid_ < 0) throw std::runtime_error("fork");
+    if (pid_ == 0) {
+      ::prctl(PR_SET_PDEATHSIG, SIGKILL);  // never outlive a crashed test
+      ::dup2(out[1], STDOUT_FILENO);
+      ::execv(argv[0], argv.data());
+      ::_exit(127);
+    }
+    ::close(out[1]);
+    stdout_fd_ = out[0];
+    address_ = read_line(10s);
+  }
+  Emulator(const Emulator&) = delete;
+  Emulator& operator=(const Emulator&) = delete;
+  ~Emulator() {
+    if (pid_ > 0) {
+      ::kill(pid_, SIGKILL);
+      ::waitpid(pid_, nullptr, 0);
+    }
+    if (stdout_fd_ >= 0) ::close(stdout_fd_);
+  }
+
+  const std::string& address() const { return address_; }
+
+  // Waits for the process to end; its wait status, or nullopt after `limit` (still running).
+  std::optional<int> wait_exit(std::chrono::milliseconds limit) {
+    const auto deadline = Clock::now() + limit;
+    for (;;) {
+      int status = 0;
+      const pid_t r = ::waitpid(pid_, &status, WNOHANG);
+      if (r == pid_) {
+        pid_ = -1;
+        return status;
+      }
+      if (Clock::now() >= deadline) return std::nullopt;
+      ::usleep(2000);
+    }
+  }
+  void signal(int signo) { ::kill(pid_, signo); }
+
+ private:
+  std::string read_line(std::chrono::milliseconds limit) {
+    std::string line;
+    const auto deadline = Clock::now() + limit;
+    for (;;) {
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
+      if (left.count() <= 0) throw std::runtime_error("vc33-emu printed no address line");
+      pollfd p{stdout_fd_, POLLIN, 0};
+      if (::poll(&p, 1, static_cast<int>(left.count())) <= 0) continue;
+      char c = 0;
+      if (::read(stdout_fd_, &c, 1) != 1) throw std::runtime_error("vc33-emu closed stdout");
+      if (c == '\n') return line;
+      line += c;
+    }
+  }
+
+  pid_t pid_ = -1;
+  int stdout_fd_ = -1;
+  std::string address_;
+};
+
+// ---- the host end of the line ----
+
+class Link {
+ public:
+  static Link open_pty(const std::string& path) {
+    const int fd = ::open(path.c_str(), O_RDWR | O_NOCTTY | O_CLOEXEC);
+    if (fd < 0) throw std::runtime_error("open " + path + ": " + std::strerror(errno));
+    termios tio{};
+    ::tcgetattr(fd, &tio);
+    ::cfmakeraw(&tio);
+    ::tcsetattr(fd, TCSANOW, &tio);
+    return Link(fd);
+  }
+  static Link connect_tcp(const std::string& address) {
+    // tcp://127.0.0.1:PORT
+    const auto colon = address.rfind(':');
+    const int port = std::stoi(address.substr(colon + 1));
+    const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    sockaddr_in sa{};
+    sa.sin_family = AF_INET;
+    sa.sin_port = htons(static_cast<std::uint16_t>(port));
+    sa.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (::connect(fd, reinterpret_cast<sockaddr*>(&sa), sizeof sa) != 0) {
+      ::close(fd);
+      throw std::runtime_error("connect " + address);
+    }
+    return Link(fd);
+  }
+  Link(Link&& o) noexcept : fd_(o.fd_), dec_(o.dec_), pending_(std::move(o.pending_)), at_(o.at_) { o.fd_ = -1; }
+  Link(const Link&) = delete;
+  ~Link() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+
+  void send_raw(const Bytes& bytes) {
+    std::size_t done = 0;
+    while (done < bytes.size()) {
+      const ssize_t n = ::write(fd_, bytes.data() + done, bytes.size() - done);
+      if (n < 0) throw std::runtime_error(std::string("write: ") + std::strerror(errno));
+      done += static_cast<std::size_t>(n);
+    }
+  }
+  static Bytes encode(const wire_frame& f) {
+    Bytes out(WIRE_MAX_ENCODED);
+    const std::size_t n = wire_encode(&f, out.data(), out.size());
+    if (n == 0) throw std::runtime_error("wire_encode");
+    out.resize(n);
+    return out;
+  }
+  void send(const wire_frame& f) { send_raw(encode(f)); }
+
+  // Next well-formed frame from the board, or nullopt after the timeout.
+  std::optional<wire_frame> recv(std::chrono::milliseconds timeout = kReplyTimeout) {
+    const auto deadline = Clock::now() + timeout;
+    for (;;) {
+      while (at_ < pending_.size()) {
+        const int rc = wire_decoder_push(&dec_, pending_[at_++], &frame_);
+        if (rc == WIRE_OK) return frame_;
+      }
+      pending_.clear();
+      at_ = 0;
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
+      if (left.count() <= 0) return std::nullopt;
+      pollfd p{fd_, POLLIN, 0};
+      if (::poll(&p, 1, static_cast<int>(left.count())) <= 0) continue;
+      std::uint8_t buf[65536];
+      const ssize_t n = ::read(fd_, buf, sizeof buf);
+      if (n <= 0) return std::nullopt;
+      bytes_read_ += static_cast<std::size_t>(n);
+      pending_.assign(buf, buf + n);
+    }
+  }
+  std::size_t bytes_read() const { return bytes_read_; }
+  const wire_decoder& decoder() const { return dec_; }
+
+ private:
+  explicit Link(int fd) : fd_(fd) { wire_decoder_init(&dec_); }
+  int fd_;
+  wire_decoder dec_{};
+  wire_frame frame_{};
+  Bytes pending_;
+  std::size_t at_ = 0;
+  std::size_t bytes_read_ = 0;
+};
+
+// ---- message helpers ----
+
+inline wire_frame empty_request(unsigned type, unsigned seq) {
+  wire_frame f{};
+  EXPECT_EQ(wire_pack_empty(&f, type), WIRE_OK);
+  f.version = WIRE_PROTOCOL_VERSION;
+  f.seq = seq;
+  return f;
+}
+
+inline wire_configure paper_config() {
+  wire_configure c{};
+  c.form = WIRE_FORM_PAPER;
+  c.p = 2;
+  c.q = 1;
+  const dsp_u32 zero = c3x_from_double(0.0);
+  for (auto& w : c.phi_word) w = zero;
+  for (auto& w : c.theta_word) w = zero;
+  for (auto& w : c.gain_word) w = zero;
+  c.phi_word[0] = c3x_from_double(1.023);  // the paper's ARMA(2,1) model
+  c.phi_word[1] = c3x_from_double(-0.042);
+  c.theta_word[0] = c3x_from_double(-0.997);
+  c.q_word = c3x_from_double(1.0e-8);
+  c.r_word = c3x_from_double(1.0e-6);
+  c.p0_word = c3x_from_double(1.0);
+  c.bias_word = c3x_from_double(2.4899);
+  c.trend1_word = zero;
+  c.trend2_word = zero;
+  c.dt_word = c3x_from_double(0.01);
+  return c;
+}
+
+inline kf_config to_kf(const wire_configure& w) {
+  kf_config k{};
+  k.form = w.form;
+  k.p = w.p;
+  k.q = w.q;
+  for (int i = 0; i < 4; ++i) k.phi_word[i] = w.phi_word[i], k.gain_word[i] = w.gain_word[i];
+  for (int i = 0; i < 3; ++i) k.theta_word[i] = w.theta_word[i];
+  k.q_word = w.q_word;
+  k.r_word = w.r_word;
+  k.p0_word = w.p0_word;
+  k.bias_word = w.bias_word;
+  k.trend1_word = w.trend1_word;
+  k.trend2_word = w.trend2_word;
+  k.dt_word = w.dt_word;
+  return k;
+}
+
+// A static gyro record: bias plus small deterministic noise (LCG), as C3x words.
+inline std::vector<dsp_u32> gyro_words(std::size_t n, std::uint32_t seed = 12345) {
+  std::vector<dsp_u32> out(n);
+  std::uint32_t s = seed;
+  for (auto& w : out) {
+    s = s * 1664525u + 1013904223u;
+    const double u = (static_cast<double>(s >> 8) / 16777216.0) - 0.5;
+    w = c3x_from_double(2.4899 + 2.0e-3 * u);
+  }
+  return out;
+}
+
+inline wire_frame samples_frame(unsigned seq, dsp_u32 first_index, const dsp_u32* words, unsigned count) {
+  wire_samples s{};
+  s.first_index = first_index;
+  s.count = count;
+  std::memcpy(s.words, words, count * sizeof(dsp_u32));
+  wire_frame f{};
+  EXPECT_EQ(wire_pack_samples(&f, &s), WIRE_OK);
+  f.version = WIRE_PROTOCOL_VERSION;
+  f.seq = seq;
+  return f;
+}
+
+inline wire_frame configure_frame(unsigned seq, const wire_configure& c) {
+  wire_frame f{};
+  EXPECT_EQ(wire_pack_configure(&f, &c), WIRE_OK);
+  f.version = WIRE_PROTOCOL_VERSION;
+  f.seq = seq;
+  return f;
+}
+
+template <class Msg, class Unpack>
+Msg expect_reply(Link& link, unsigned type, unsigned seq, Unpack unpack) {
+  const auto f = link.recv();
+  Msg m{};
+  EXPECT_TRUE(f.has_value()) << "no reply of type " << type << " seq " << seq;
+  if (!f) return m;
+  EXPECT_EQ(f->type, type);
+  EXPECT_EQ(f->seq, seq);
+  if (f->type == type) {
+    EXPECT_EQ(unpack(&*f, &m), WIRE_OK);
+  }
+  return m;
+}
+inline wire_hello expect_hello(Link& l, unsigned seq) { return expect_reply<wire_hello>(l, WIRE_HELLO, seq, wire_unpack_hello); }
+inline wire_ack expect_ack(Link& l, unsigned seq) { return expect_reply<wire_ack>(l, WIRE_ACK, seq, wire_unpack_ack); }
+inline wire_nak expect_nak(Link& l, unsigned seq) { return expect_reply<wire_nak>(l, WIRE_NAK, seq, wire_unpack_nak); }
+inline wire_error expect_error(Link& l, unsigned seq) { return expect_reply<wire_error>(l, WIRE_ERROR, seq, wire_unpack_error); }
+inline wire_status expect_status(Link& l, unsigned seq) { return expect_reply<wire_status>(l, WIRE_STATUS, seq, wire_unpack_status); }
+inline wire_filtered expect_filtered(Link& l, unsigned seq) {
+  return expect_reply<wire_filtered>(l, WIRE_FILTERED, seq, wire_unpack_filtered);
+}
+
+// Emulator on a pty, boot HELLO consumed.
+struct PtyBoard {
+  Emulator emu;
+  Link link;
+  wire_hello boot{};
+  explicit PtyBoard(std::vector<std::string> args)
+      : emu([&] {
+          args.insert(args.begin(), {"--pty", "--log-level", "warn"});
+          return args;
+        }()),
+        link(Link::open_pty(emu.address())) {
+    boot = expect_hello(link, 0);
+  }
+  void configure(unsigned seq, const wire_configure& c = paper_config()) {
+    link.send(configure_frame(seq, c));
+    EXPECT_EQ(expect_ack(link, seq).acked_type, WIRE_CONFIGURE);
+  }
+};
+
+}  // namespace emu_test
