@@ -5,7 +5,7 @@ if(NOT TARGET dsp_firmware_kf)
 endif()
 # vc33_board: the emulated board (firmware + filter core over a byte-buffer HAL), no I/O of its
 # own, so tests can run the very board code in-process as well as behind vc33-emu's pty or TCP.
-add_library(vc33_board STATIC board.cpp)
+add_library(vc33_board STATIC board.cpp defects.cpp)
 add_library(dsp::vc33_board ALIAS vc33_board)
 target_include_directories(vc33_board PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(vc33_board PUBLIC dsp_firmware_kf dsp_firmware dsp_wire spdlog::spdlog fmt::fmt

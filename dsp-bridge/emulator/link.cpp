@@ -67,6 +67,13 @@ awaitable<void> wait_wake(asio::steady_timer& timer) {
   co_await timer.async_wait(asio::redirect_error(use_awaitable, ec));
 }
 
+// Waits until `at` or until someone cancels the timer, whichever comes first.
+awaitable<void> wait_until(asio::steady_timer& timer, Clock::time_point at) {
+  timer.expires_at(at);
+  boost::system::error_code ec;
+  co_await timer.async_wait(asio::redirect_error(use_awaitable, ec));
+}
+
 // One connected line: a reader (line -> board) and a writer (board -> line), full duplex, each
 // paced separately. The reader stops taking input while the board's output backlog is large.
 template <class Stream>
@@ -115,7 +122,7 @@ class Session {
   awaitable<void> reader() {
     std::vector<std::uint8_t> buf(rx_.paced() ? rx_.chunk() : (1u << 16));
     for (;;) {
-      while (board_.pending_output().size() > kBacklogBytes && !broken_) {
+      while (board_.queued_output_bytes() > kBacklogBytes && !broken_) {
         co_await wait_wake(reader_wake_);
       }
       if (broken_) co_return;
@@ -125,7 +132,7 @@ class Session {
         rx_.sent(n);
         co_await rx_.wait_line(rx_timer_);
       }
-      event_ = board_.receive({buf.data(), n});
+      event_ = board_.receive({buf.data(), n}, Clock::now());
       writer_wake_.cancel();
       if (event_ != BoardEvent::none) co_return;
     }
@@ -134,9 +141,15 @@ class Session {
   awaitable<void> writer() {
     std::vector<std::uint8_t> buf;
     for (;;) {
-      const auto pending = board_.pending_output();
       if (broken_) co_return;
+      const auto now = Clock::now();
+      const auto pending = board_.pending_output(now);
       if (pending.empty()) {
+        // --realtime: a reply whose CPU time has not passed yet is still being computed
+        if (const auto ready_at = board_.next_output_after(now)) {
+          co_await wait_until(writer_wake_, *ready_at);
+          continue;
+        }
         if (reader_done_) co_return;
         co_await wait_wake(writer_wake_);
         continue;

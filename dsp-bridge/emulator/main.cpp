@@ -2,6 +2,8 @@
 // the filter core in a selectable arithmetic, over a pseudo-terminal or TCP. docs/emulator.md.
 #include <cstdio>
 #include <map>
+#include <stdexcept>
+#include <vector>
 #include <string>
 
 #include <CLI/CLI.hpp>
@@ -44,6 +46,7 @@ int main(int argc, char** argv) {
   vc33::BoardOptions board;
   vc33::LinkOptions link;
   std::string tcp, arith = "c3x", fw_version = "1.0", log_level = "info";
+  std::vector<std::string> defects;
 
   auto* pty_opt = app.add_flag("--pty", link.use_pty,
                                "serve on a new pseudo-terminal; its slave path is stdout's first line");
@@ -82,6 +85,15 @@ int main(int argc, char** argv) {
   app.add_option("--reset-after-samples", board.reset_after_samples,
                  "once, reset the board while filtering the batch that reaches N samples since boot: reply "
                  "lost, state lost, boot banner and unsolicited HELLO with boot_count + 1 (0 = never)");
+  app.add_option("--defect", defects,
+                 "run as a defective board: NAME[:PARAM], repeatable or comma-separated (list below)")
+      ->delimiter(',');
+  app.add_option("--defect-seed", board.defects.seed, "seed of the sporadic defect's choice of samples")
+      ->capture_default_str();
+  app.add_flag("--realtime", board.realtime,
+               "the board takes real time to compute: a request's reply leaves no earlier than its "
+               "modelled cycles / (cpu_hz/2) after the CPU could start it (requests queue)");
+  app.footer(vc33::defect_help());
   app.set_version_flag("--version", std::string(VC33_EMU_VERSION));
 
   try {
@@ -92,6 +104,20 @@ int main(int argc, char** argv) {
     }
     if (!parse_fw_version(fw_version, board.fw_version)) {
       throw CLI::ValidationError("--fw-version", "expected MAJOR.MINOR, got '" + fw_version + "'");
+    }
+    for (const auto& spec : defects) {
+      try {
+        vc33::add_defect(board.defects, spec);
+      } catch (const std::invalid_argument& e) {
+        throw CLI::ValidationError(e.what());
+      }
+    }
+    if (board.defects.ieee_as_c3x && app.count("--arith") != 0 && arith != "c3x") {
+      throw CLI::ValidationError("--defect ieee-as-c3x",
+                                 "computes in IEEE single and reports C3x; it cannot be combined with --arith " + arith);
+    }
+    if (board.cpu_hz == 0 && (board.realtime || board.defects.slow_factor > 0.0)) {
+      throw CLI::ValidationError("--cpu-hz", "must be > 0 with --realtime or --defect slow");
     }
   } catch (const CLI::ParseError& e) {
     const int rc = app.exit(e);
