@@ -84,6 +84,26 @@ wire_configure trending_config() {
   return c;
 }
 
+// The sporadic defect's documented choice (docs/emulator.md section 9): splitmix64's output
+// function over seed + 0x9E3779B97F4A7C15 (index + 1); off if the top 53 bits / 2^53 < RATE, by
+// 1 + (z & 3) ulp, downwards if z & 4.
+int sporadic_prediction(std::uint64_t seed, double rate, std::uint32_t index) {
+  std::uint64_t z = seed + 0x9E3779B97F4A7C15ull * (std::uint64_t{index} + 1);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  z ^= z >> 31;
+  if (!(std::ldexp(static_cast<double>(z >> 11), -53) < rate)) return 0;
+  const int m = 1 + static_cast<int>(z & 3);
+  return (z & 4) ? -m : m;
+}
+
+// `ulps` units of the C3x fraction, turned around where the fraction would leave 0..2^23-1.
+dsp_u32 moved_by_ulps(dsp_u32 w, int ulps) {
+  const long f = w & 0x7FFFFF;
+  const long moved = (f + ulps < 0 || f + ulps > 0x7FFFFF) ? f - ulps : f + ulps;
+  return (w & 0xFF800000u) | static_cast<dsp_u32>(moved);
+}
+
 constexpr unsigned kBatch = 100;
 
 // ---- a good board ----
@@ -250,18 +270,7 @@ TEST(EmulatorDefects, SlowReportsCyclesOverTheBudget) {
 }
 
 TEST(EmulatorDefects, SporadicOffsetsArePredictedExactlyAndWithinBinomialBounds) {
-  // The documented choice (docs/emulator.md): splitmix64's output function over
-  // seed + 0x9E3779B97F4A7C15 (index + 1); hit if the top 53 bits / 2^53 < RATE; 1 + (z & 3) ulp,
-  // negative if z & 4; the fraction moves the other way if it would leave 0..2^23-1.
-  auto predicted = [](std::uint64_t seed, double rate, std::uint32_t index) {
-    std::uint64_t z = seed + 0x9E3779B97F4A7C15ull * (std::uint64_t{index} + 1);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    z ^= z >> 31;
-    if (!(std::ldexp(static_cast<double>(z >> 11), -53) < rate)) return 0;
-    const int m = 1 + static_cast<int>(z & 3);
-    return (z & 4) ? -m : m;
-  };
+  auto predicted = sporadic_prediction;
   struct Case {
     const char* arg;
     std::uint64_t seed;
@@ -295,7 +304,7 @@ TEST(EmulatorDefects, SporadicOffsetsArePredictedExactlyAndWithinBinomialBounds)
       ASSERT_GE(std::labs(moved), 1) << i;
       ASSERT_LE(std::labs(moved), 4) << i;
       ASSERT_NE(ulps, 0) << "sample " << i << " should be untouched";
-      ASSERT_EQ(std::labs(moved), std::abs(ulps)) << i;
+      ASSERT_EQ(got.out[i], moved_by_ulps(want.out[i], ulps)) << i;  // by exactly the predicted offset
     }
     // the count is binomial(n, RATE): within 5 standard deviations (a false alarm ~ 6e-7)
     const double n = static_cast<double>(c.samples), mean = n * c.rate, sd = std::sqrt(n * c.rate * (1 - c.rate));
@@ -338,6 +347,40 @@ TEST(EmulatorDefects, SaturatingIsTheModelOnClippedInput) {
                          std::vector<dsp_u32>(good.out.begin(), good.out.begin() + 1000)),
               0u);
     EXPECT_GT(mismatches(got.out, good.out), 1000u);
+  }
+}
+
+TEST(EmulatorDefects, CombinedDefectsActInTheDocumentedOrder) {
+  // the input stage, then the filter, then the output path: clip, filter, delay, corrupt
+  auto in = gyro_words(3000);
+  for (std::size_t i = 500; i < 900; ++i) in[i] = c3x_from_double(c3x_to_double(in[i]) + 6.0);
+  for (const auto& args : {std::vector<std::string>{"--defect", "saturating,stale,sporadic:0.02", "--defect-seed", "11"},
+                           std::vector<std::string>{"--defect", "sporadic:0.02", "--defect", "stale", "--defect",
+                                                    "saturating", "--defect-seed", "11"}}) {
+    SCOPED_TRACE(args[1]);
+    PtyBoard b(args);
+    const wire_configure cfg = paper_config();
+    b.configure(1, cfg);
+    unsigned seq = 2;
+    const Streamed got = stream(b, in, kBatch, seq);
+    std::vector<dsp_u32> clipped = in;
+    for (auto& w : clipped) {
+      if (c3x_to_double(w) > 5.0) w = c3x_from_double(5.0);
+    }
+    const Model model = model_run(cfg, clipped);
+    std::vector<dsp_u32> want(in.size());
+    want[0] = cfg.bias_word;
+    for (std::size_t k = 1; k < in.size(); ++k) want[k] = model.out[k - 1];
+    std::size_t offsets = 0;
+    for (std::size_t k = 0; k < in.size(); ++k) {
+      const int ulps = sporadic_prediction(11, 0.02, static_cast<std::uint32_t>(k));
+      if (ulps != 0) {
+        want[k] = moved_by_ulps(want[k], ulps);
+        ++offsets;
+      }
+    }
+    EXPECT_GT(offsets, 20u);
+    EXPECT_EQ(mismatches(got.out, want), 0u);
   }
 }
 
