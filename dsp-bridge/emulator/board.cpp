@@ -29,19 +29,9 @@ const char* wire_type_name(unsigned type) {
   }
 }
 
-namespace {
-const fw_filter_ops* ops_for(Arith a) {
-  switch (a) {
-    case Arith::c3x: return &fw_kf_ops_c3x;
-    case Arith::ieee32: return &fw_kf_ops_f32;
-    case Arith::dbl: return &fw_kf_ops_dbl;
-  }
-  throw std::invalid_argument("unknown arithmetic");
-}
-}  // namespace
 
 Board::Board(BoardOptions options, std::shared_ptr<spdlog::logger> log)
-    : opt_(std::move(options)), log_(std::move(log)), ops_(ops_for(opt_.arith)) {
+    : opt_(std::move(options)), log_(std::move(log)), ops_(core_ops(opt_.arith)) {
   if (opt_.defects.filter_path()) {
     // a good board runs the core's own table; only a defective one goes through the wrapper
     defective_ = std::make_unique<DefectiveFilter>(opt_.arith, opt_.defects, opt_.cpu_hz,

@@ -41,15 +41,6 @@ std::uint64_t parse_count(std::string_view spec, std::string_view text, const ch
   return v;
 }
 
-const fw_filter_ops* ops_for(Arith a) {
-  switch (a) {
-    case Arith::c3x: return &fw_kf_ops_c3x;
-    case Arith::ieee32: return &fw_kf_ops_f32;
-    case Arith::dbl: return &fw_kf_ops_dbl;
-  }
-  throw std::invalid_argument("unknown arithmetic");
-}
-
 // The sample period the board's cycle budget is judged at: CONFIGURE's dt, else --sample-rate-hz.
 double budget_period_s(dsp_u32 dt_word, double sample_rate_hz) {
   const double dt = c3x_to_double(dt_word);
@@ -57,6 +48,15 @@ double budget_period_s(dsp_u32 dt_word, double sample_rate_hz) {
 }
 
 }  // namespace
+
+const fw_filter_ops* core_ops(Arith a) {
+  switch (a) {
+    case Arith::c3x: return &fw_kf_ops_c3x;
+    case Arith::ieee32: return &fw_kf_ops_f32;
+    case Arith::dbl: return &fw_kf_ops_dbl;
+  }
+  throw std::invalid_argument("unknown arithmetic");
+}
 
 bool Defects::filter_path() const {
   return constant_output || stale || no_update || bitflip_bit.has_value() || ieee_as_c3x ||
@@ -198,7 +198,7 @@ DefectiveFilter::DefectiveFilter(Arith arith, const Defects& defects, std::uint3
                                  double sample_rate_hz)
     : d_(defects),
       compute_(defects.ieee_as_c3x ? Arith::ieee32 : arith),
-      inner_(ops_for(compute_)),
+      inner_(core_ops(compute_)),
       reports_c3x_(defects.ieee_as_c3x || arith == Arith::c3x),
       cpu_hz_(cpu_hz),
       sample_rate_hz_(sample_rate_hz) {

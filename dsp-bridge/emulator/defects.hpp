@@ -21,6 +21,9 @@ namespace vc33 {
 
 enum class Arith { c3x, ieee32, dbl };
 
+// The filter core's own fw_filter_ops table for an arithmetic (fw_kf_ops.h).
+const fw_filter_ops* core_ops(Arith a);
+
 // Defaults of the parameterised defects (documented in docs/emulator.md and --help).
 inline constexpr unsigned kDefaultBitflipBit = 12;          // 2^-11 of phi1's leading bit
 inline constexpr double kDefaultSlowFactor = 1.5;           // 150 % of the cycle budget

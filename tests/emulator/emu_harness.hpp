@@ -1,6 +1,7 @@
 // The host end of vc33-emu for tests: the emulator process (path VC33_EMU_PATH), a pty/TCP link
 // with the real wire codec, message helpers, the paper configuration and a deterministic record.
-// Shared by the emulator test files (test_emulator.cpp, test_defects.cpp).
+// Shared by the emulator test files (test_emulator.cpp, test_defects.cpp); the messages themselves
+// are in emu_messages.hpp.
 #pragma once
 
 #include <arpa/inet.h>
@@ -25,17 +26,12 @@
 
 #include <gtest/gtest.h>
 
-extern "C" {
-#include "c3x_float.h"
-#include "kf_core.h"
-#include "wire.h"
-}
+#include "emu_messages.hpp"
 
 namespace emu_test {
 
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
-using Bytes = std::vector<std::uint8_t>;
 
 inline constexpr auto kReplyTimeout = 5s;  // generous: ASan builds on a loaded 2-core machine
 
@@ -154,13 +150,7 @@ class Link {
       done += static_cast<std::size_t>(n);
     }
   }
-  static Bytes encode(const wire_frame& f) {
-    Bytes out(WIRE_MAX_ENCODED);
-    const std::size_t n = wire_encode(&f, out.data(), out.size());
-    if (n == 0) throw std::runtime_error("wire_encode");
-    out.resize(n);
-    return out;
-  }
+  static Bytes encode(const wire_frame& f) { return encode_frame(f); }
   void send(const wire_frame& f) { send_raw(encode(f)); }
 
   // Next well-formed frame from the board, or nullopt after the timeout.
@@ -197,86 +187,7 @@ class Link {
   std::size_t bytes_read_ = 0;
 };
 
-// ---- message helpers ----
-
-inline wire_frame empty_request(unsigned type, unsigned seq) {
-  wire_frame f{};
-  EXPECT_EQ(wire_pack_empty(&f, type), WIRE_OK);
-  f.version = WIRE_PROTOCOL_VERSION;
-  f.seq = seq;
-  return f;
-}
-
-inline wire_configure paper_config() {
-  wire_configure c{};
-  c.form = WIRE_FORM_PAPER;
-  c.p = 2;
-  c.q = 1;
-  const dsp_u32 zero = c3x_from_double(0.0);
-  for (auto& w : c.phi_word) w = zero;
-  for (auto& w : c.theta_word) w = zero;
-  for (auto& w : c.gain_word) w = zero;
-  c.phi_word[0] = c3x_from_double(1.023);  // the paper's ARMA(2,1) model
-  c.phi_word[1] = c3x_from_double(-0.042);
-  c.theta_word[0] = c3x_from_double(-0.997);
-  c.q_word = c3x_from_double(1.0e-8);
-  c.r_word = c3x_from_double(1.0e-6);
-  c.p0_word = c3x_from_double(1.0);
-  c.bias_word = c3x_from_double(2.4899);
-  c.trend1_word = zero;
-  c.trend2_word = zero;
-  c.dt_word = c3x_from_double(0.01);
-  return c;
-}
-
-inline kf_config to_kf(const wire_configure& w) {
-  kf_config k{};
-  k.form = w.form;
-  k.p = w.p;
-  k.q = w.q;
-  for (int i = 0; i < 4; ++i) k.phi_word[i] = w.phi_word[i], k.gain_word[i] = w.gain_word[i];
-  for (int i = 0; i < 3; ++i) k.theta_word[i] = w.theta_word[i];
-  k.q_word = w.q_word;
-  k.r_word = w.r_word;
-  k.p0_word = w.p0_word;
-  k.bias_word = w.bias_word;
-  k.trend1_word = w.trend1_word;
-  k.trend2_word = w.trend2_word;
-  k.dt_word = w.dt_word;
-  return k;
-}
-
-// A static gyro record: bias plus small deterministic noise (LCG), as C3x words.
-inline std::vector<dsp_u32> gyro_words(std::size_t n, std::uint32_t seed = 12345) {
-  std::vector<dsp_u32> out(n);
-  std::uint32_t s = seed;
-  for (auto& w : out) {
-    s = s * 1664525u + 1013904223u;
-    const double u = (static_cast<double>(s >> 8) / 16777216.0) - 0.5;
-    w = c3x_from_double(2.4899 + 2.0e-3 * u);
-  }
-  return out;
-}
-
-inline wire_frame samples_frame(unsigned seq, dsp_u32 first_index, const dsp_u32* words, unsigned count) {
-  wire_samples s{};
-  s.first_index = first_index;
-  s.count = count;
-  std::memcpy(s.words, words, count * sizeof(dsp_u32));
-  wire_frame f{};
-  EXPECT_EQ(wire_pack_samples(&f, &s), WIRE_OK);
-  f.version = WIRE_PROTOCOL_VERSION;
-  f.seq = seq;
-  return f;
-}
-
-inline wire_frame configure_frame(unsigned seq, const wire_configure& c) {
-  wire_frame f{};
-  EXPECT_EQ(wire_pack_configure(&f, &c), WIRE_OK);
-  f.version = WIRE_PROTOCOL_VERSION;
-  f.seq = seq;
-  return f;
-}
+// ---- replies ----
 
 template <class Msg, class Unpack>
 Msg expect_reply(Link& link, unsigned type, unsigned seq, Unpack unpack) {

@@ -13,15 +13,12 @@
 #include <spdlog/spdlog.h>
 
 #include "board.hpp"
+#include "emu_messages.hpp"
 #include "kf_host.hpp"
-
-extern "C" {
-#include "c3x_float.h"
-#include "wire.h"
-}
 
 namespace {
 
+using namespace emu_test;
 using namespace std::chrono_literals;
 using Clock = vc33::Board::Clock;
 
@@ -133,77 +130,13 @@ std::vector<wire_frame> frames_in(std::span<const std::uint8_t> bytes) {
   return out;
 }
 
-std::vector<std::uint8_t> encode(const wire_frame& f) {
-  std::vector<std::uint8_t> out(WIRE_MAX_ENCODED);
-  out.resize(wire_encode(&f, out.data(), out.size()));
-  return out;
-}
-
-wire_configure paper_config() {
-  wire_configure c{};
-  c.form = WIRE_FORM_PAPER;
-  c.p = 2;
-  c.q = 1;
-  for (auto& w : c.phi_word) w = C3X_WORD_ZERO;
-  for (auto& w : c.theta_word) w = C3X_WORD_ZERO;
-  for (auto& w : c.gain_word) w = C3X_WORD_ZERO;
-  c.phi_word[0] = c3x_from_double(1.023);
-  c.phi_word[1] = c3x_from_double(-0.042);
-  c.q_word = c3x_from_double(1.0e-8);
-  c.r_word = c3x_from_double(1.0e-6);
-  c.p0_word = c3x_from_double(1.0);
-  c.bias_word = c3x_from_double(2.4899);
-  c.trend1_word = c.trend2_word = C3X_WORD_ZERO;
-  c.dt_word = c3x_from_double(0.01);
-  return c;
-}
-
-kf_config to_kf(const wire_configure& w) {
-  kf_config k{};
-  k.form = w.form;
-  k.p = w.p;
-  k.q = w.q;
-  std::memcpy(k.phi_word, w.phi_word, sizeof k.phi_word);
-  std::memcpy(k.theta_word, w.theta_word, sizeof k.theta_word);
-  std::memcpy(k.gain_word, w.gain_word, sizeof k.gain_word);
-  k.q_word = w.q_word;
-  k.r_word = w.r_word;
-  k.p0_word = w.p0_word;
-  k.bias_word = w.bias_word;
-  k.trend1_word = w.trend1_word;
-  k.trend2_word = w.trend2_word;
-  k.dt_word = w.dt_word;
-  return k;
-}
-
-std::vector<std::uint8_t> configure_bytes(unsigned seq) {
-  wire_frame f{};
-  const wire_configure c = paper_config();
-  EXPECT_EQ(wire_pack_configure(&f, &c), WIRE_OK);
-  f.version = WIRE_PROTOCOL_VERSION;
-  f.seq = seq;
-  return encode(f);
-}
+std::vector<std::uint8_t> configure_bytes(unsigned seq) { return encode_frame(configure_frame(seq, paper_config())); }
 
 std::vector<std::uint8_t> samples_bytes(unsigned seq, std::uint32_t first, const std::vector<dsp_u32>& words) {
-  wire_samples s{};
-  s.first_index = first;
-  s.count = static_cast<unsigned>(words.size());
-  std::memcpy(s.words, words.data(), words.size() * sizeof(dsp_u32));
-  wire_frame f{};
-  EXPECT_EQ(wire_pack_samples(&f, &s), WIRE_OK);
-  f.version = WIRE_PROTOCOL_VERSION;
-  f.seq = seq;
-  return encode(f);
+  return encode_frame(samples_frame(seq, first, words.data(), static_cast<unsigned>(words.size())));
 }
 
-std::vector<std::uint8_t> status_bytes(unsigned seq) {
-  wire_frame f{};
-  EXPECT_EQ(wire_pack_empty(&f, WIRE_STATUS), WIRE_OK);
-  f.version = WIRE_PROTOCOL_VERSION;
-  f.seq = seq;
-  return encode(f);
-}
+std::vector<std::uint8_t> status_bytes(unsigned seq) { return encode_frame(empty_request(WIRE_STATUS, seq)); }
 
 std::vector<dsp_u32> record(std::size_t n, double offset = 0.0) {
   std::vector<dsp_u32> out(n);
@@ -227,6 +160,14 @@ std::vector<wire_frame> take_ready(vc33::Board& b, Clock::time_point now) {
   std::vector<std::uint8_t> copy(ready.begin(), ready.end());
   b.take_output(copy.size());
   return frames_in(copy);
+}
+
+// Boot HELLO and ACK taken at t0: the board is configured with paper_config() and idle.
+void power_on_and_configure(vc33::Board& b, Clock::time_point t0) {
+  b.power_on();
+  ASSERT_EQ(take_ready(b, t0).size(), 1u);
+  b.receive(configure_bytes(1), t0);
+  ASSERT_EQ(take_ready(b, t0).size(), 1u);
 }
 
 vc33::BoardOptions realtime_options(std::uint32_t cpu_hz = 2'000'000'000u) {
@@ -307,11 +248,8 @@ TEST(BoardRealtime, SlowBoardsRepliesTakeTheirStallAtTheRealClock) {
   vc33::BoardOptions o = realtime_options(150'000'000u);
   vc33::add_defect(o.defects, "slow:2");
   vc33::Board b(o, quiet_log());
-  b.power_on();
   const Clock::time_point t0 = Clock::time_point{} + 5s;
-  take_ready(b, t0);
-  b.receive(configure_bytes(1), t0);
-  take_ready(b, t0);
+  power_on_and_configure(b, t0);
   const auto in = record(10);
   dsp::filter::ModelledFilter model(to_kf(paper_config()));
   const std::uint64_t cycles = model_cycles(model, in) + 10u * 1'500'000u;
@@ -330,11 +268,8 @@ TEST(BoardRealtime, AResetsBootOutputLeavesWhenTheFatalBatchWouldHaveFinished) {
   vc33::BoardOptions o = realtime_options();
   vc33::add_defect(o.defects, "resetting:20");
   vc33::Board b(o, quiet_log());
-  b.power_on();
   const Clock::time_point t0 = Clock::time_point{} + 1s;
-  take_ready(b, t0);
-  b.receive(configure_bytes(1), t0);
-  take_ready(b, t0);
+  power_on_and_configure(b, t0);
   const auto in = record(20);
   dsp::filter::ModelledFilter model(to_kf(paper_config()));
   const std::uint64_t c = model_cycles(model, in);
