@@ -3,11 +3,14 @@
 // exception thrown when a caller asks for a value that is not there (Expected::value()).
 #pragma once
 
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <string_view>
 
 namespace drivers {
+
+struct LinkStats;  // drivers/link_protocol.hpp
 
 enum class ErrorKind {
   none,
@@ -39,10 +42,13 @@ class LinkError : public std::runtime_error {
 struct Error {
   ErrorKind kind = ErrorKind::none;
   std::string message;  // says what happened and where (device, sample index...)
+  // Context of a failed LinkSession::stream(): the run's statistics, among them samples_done
+  // (output words [0, samples_done) are valid) and the events. Null for every other error.
+  std::shared_ptr<const LinkStats> link_stats;
 
   LinkError as_exception() const { return LinkError(kind, message); }
 };
 
-inline Error make_error(ErrorKind kind, std::string message) { return Error{kind, std::move(message)}; }
+inline Error make_error(ErrorKind kind, std::string message) { return Error{kind, std::move(message), nullptr}; }
 
 }  // namespace drivers

@@ -1,6 +1,8 @@
 // LinkSession: the host side of the board protocol (docs/protocol.md, docs/link.md) over any
 // Transport: handshake, CONFIGURE, RESET, STATUS, then pipelined streaming of SAMPLES with
-// go-back-N retransmission, duplicate suppression and board-reset detection.
+// go-back-N retransmission, duplicate suppression, board-reset detection and optional pacing.
+// The protocol decisions live in drivers/link_protocol.hpp (no I/O, tested without threads);
+// this class does the reading, writing, waiting and threads around them.
 //
 // Samples are C3x single-precision words in and out: the session converts nothing.
 //
@@ -17,11 +19,12 @@
 #include <string>
 #include <vector>
 
-#include <nlohmann/json_fwd.hpp>
+#include <spdlog/fwd.h>
 
 #include "drivers/errors.hpp"
 #include "drivers/expected.hpp"
 #include "drivers/frame_io.hpp"
+#include "drivers/link_protocol.hpp"
 #include "drivers/transport.hpp"
 
 namespace drivers {
@@ -42,6 +45,12 @@ struct SessionOptions {
   int write_timeout_ms = 2000;       // one frame write may block this long
   bool restart_on_board_reset = false;  // reconfigure + RESET + restart from sample 0 (reported)
   unsigned max_restarts = 2;
+  // Pacing: a batch is sent no earlier than first_index / rate after the stream (re)started, as
+  // if the samples arrived in real time. 0 = as fast as the window allows.
+  double pacing_samples_per_s = 0;
+  // A paced batch whose FILTERED arrives later than this after its due time is an overrun
+  // (LinkStats::overruns). 0 = one batch period (batch_samples / pacing_samples_per_s).
+  double overrun_deadline_ms = 0;
 };
 
 struct BoardInfo {
@@ -53,37 +62,6 @@ struct BoardInfo {
   unsigned max_state = 0;
   std::uint32_t boot_count = 0;
   std::uint32_t cpu_hz = 0;
-};
-
-// Per-run statistics. Counts are for the whole stream() call (all restarts included).
-struct LinkStats {
-  std::uint64_t bytes_sent = 0, bytes_received = 0;
-  std::uint64_t frames_sent = 0, frames_received = 0;  // received = frames that decoded OK
-  std::uint64_t crc_errors = 0, framing_errors = 0, resyncs = 0, bytes_dropped = 0;
-  std::uint64_t retransmits = 0;   // SAMPLES frames sent more than once
-  std::uint64_t timeouts = 0;      // retransmit timer expiries
-  std::uint64_t duplicates = 0;    // FILTERED for a batch already held: dropped
-  std::uint64_t naks_gap = 0, naks_stale = 0;
-  std::uint64_t unexpected_frames = 0;  // stray replies (old seq, wrong type)
-  std::uint64_t board_resets = 0, restarts = 0;
-  std::uint64_t samples = 0;       // samples whose output is held
-  std::uint64_t rtt_count = 0;
-  double rtt_median_ms = 0, rtt_p99_ms = 0, rtt_max_ms = 0;  // SAMPLES write done -> its reply decoded
-  double duration_s = 0, samples_per_s = 0;
-  double board_cycles_per_batch_mean = 0;
-  std::uint32_t board_cycles_per_batch_max = 0;
-  std::uint32_t board_numeric_flags = 0;  // ERROR NUMERIC latched during the run (0 = none)
-  unsigned batch_samples = 0, window_frames = 0;
-
-  nlohmann::json to_json() const;
-};
-
-struct StreamResult {
-  bool ok = false;
-  std::optional<Error> error;        // what went wrong, naming the sample index
-  std::size_t samples_done = 0;      // output words [0, samples_done) are valid
-  std::vector<std::string> events;   // e.g. "board reset at sample 4096: reconfigured, restarted from 0"
-  LinkStats stats;
 };
 
 // Called from stream()'s thread whenever the contiguous output grows: (samples_done, total).
@@ -105,20 +83,28 @@ class LinkSession {
   Expected<wire_status, Error> status();
 
   // Streams input_words through the configured board into output_words (same size). The board's
-  // sample index must be 0 (after configure() or reset()).
-  StreamResult stream(std::span<const std::uint32_t> input_words, std::span<std::uint32_t> output_words,
-                      const ProgressFn& progress = {});
+  // sample index must be 0 (after configure() or reset()). Success: the run's LinkStats (with
+  // samples_done == input size and the events). Failure: an Error naming the sample index, whose
+  // link_stats holds the statistics so far: output words [0, link_stats->samples_done) are valid,
+  // link_stats->events says what happened (a usage error has no link_stats).
+  Expected<LinkStats, Error> stream(std::span<const std::uint32_t> input_words, std::span<std::uint32_t> output_words,
+                                    const ProgressFn& progress = {});
 
   const BoardInfo& board() const noexcept { return board_; }
   const SessionOptions& options() const noexcept { return opt_; }
 
  private:
-  struct Reply {
-    wire_frame frame;
+  // Bytes and frames of the traffic since the last stream() (folded into its statistics).
+  struct Traffic {
+    std::uint64_t bytes_sent = 0, bytes_received = 0, frames_sent = 0, frames_received = 0, unexpected_frames = 0;
   };
-  Expected<Reply, Error> request(wire_frame& frame, const char* what);
-  std::uint16_t next_seq();
-  void count_rx(std::size_t bytes);
+  Expected<wire_frame, Error> request(const wire_frame& frame, const char* what);
+  Expected<void, Error> send(std::span<const std::uint8_t> bytes, const char* what);
+  template <class OnFrame>
+  Expected<void, Error> receive_until(LinkTime deadline, const char* doing, OnFrame&& on_frame);
+  Expected<void, Error> drain_boot_noise();
+  void pump(StreamProtocol& protocol, const ProgressFn& progress);
+  StreamPlan stream_plan() const;
 
   Transport& t_;
   SessionOptions opt_;
@@ -126,8 +112,9 @@ class LinkSession {
   bool have_board_ = false;
   std::optional<wire_configure> config_;
   FrameDecoder decoder_;
-  std::uint16_t seq_ = 0;
-  LinkStats control_stats_{};  // bytes/frames of control traffic, folded into the next run
+  SeqCounter seq_;
+  Traffic traffic_{};
+  spdlog::logger& log_;
 };
 
 }  // namespace drivers

@@ -69,7 +69,7 @@ void BM_LinkAt115200(benchmark::State& state) {
     state.SkipWithError(rc.error().message.c_str());
     return;
   }
-  drivers::StreamResult r;
+  drivers::LinkStats stats;
   for (auto _ : state) {
     state.PauseTiming();
     if (auto rc = session.reset(); !rc) {
@@ -77,23 +77,24 @@ void BM_LinkAt115200(benchmark::State& state) {
       return;
     }
     state.ResumeTiming();
-    r = session.stream(in, out);
-    if (!r.ok) {
-      state.SkipWithError(r.error->message.c_str());
+    auto r = session.stream(in, out);
+    if (!r) {
+      state.SkipWithError(r.error().message.c_str());
       return;
     }
+    stats = *r;
   }
   // A FILTERED frame of `batch` samples on the line: header 6 + payload 10 + 4*batch + CRC 4,
   // COBS (+1 per 254, +1), delimiter 1.
   const double frame = 6 + 10 + 4.0 * batch + 4;
   const double line_bytes = frame + std::ceil(frame / 254.0) + 1;
-  state.counters["samples_per_s"] = r.stats.samples_per_s;
-  state.counters["capacity_ratio"] = r.stats.samples_per_s / kSampleCapacity;
+  state.counters["samples_per_s"] = stats.samples_per_s;
+  state.counters["capacity_ratio"] = stats.samples_per_s / kSampleCapacity;
   state.counters["framing_ratio"] = 4.0 * batch / line_bytes;
-  state.counters["rtt_median_ms"] = r.stats.rtt_median_ms;
-  state.counters["rtt_p99_ms"] = r.stats.rtt_p99_ms;
-  state.counters["retransmits"] = static_cast<double>(r.stats.retransmits);
-  state.counters["timeouts"] = static_cast<double>(r.stats.timeouts);
+  state.counters["rtt_median_ms"] = stats.rtt_median_ms;
+  state.counters["rtt_p99_ms"] = stats.rtt_p99_ms;
+  state.counters["retransmits"] = static_cast<double>(stats.retransmits);
+  state.counters["timeouts"] = static_cast<double>(stats.timeouts);
   state.SetItemsProcessed(static_cast<std::int64_t>(n));
 }
 

@@ -405,11 +405,8 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& options) {
 
     step = "stream";
     std::vector<std::uint32_t> board_words(input_words.size());
-    drivers::StreamResult sr = session.stream(input_words, board_words, options.progress);
-    if (!sr.ok) {
-      throw RunFailure(sr.error ? sr.error->message
-                                : fmt::format("stream ended after {} of {} samples", sr.samples_done, input_words.size()));
-    }
+    auto streamed = session.stream(input_words, board_words, options.progress);
+    if (!streamed) throw RunFailure(streamed.error().message);
     transport->close();
 
     step = "scoring";
@@ -468,7 +465,7 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& options) {
       sheet.add("tracking_delay_s", tr.delay_s, "s");
       sheet.add("tracking_gain", tr.gain, "ratio");
     }
-    const auto& ls = sr.stats;
+    const drivers::LinkStats& ls = *streamed;
     sheet.add("link_unrecovered_errors", 0.0, "count");
     sheet.add("link_crc_errors", static_cast<double>(ls.crc_errors), "count");
     sheet.add("link_retransmits", static_cast<double>(ls.retransmits), "count");
@@ -495,7 +492,6 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& options) {
     nlohmann::json link_json = ls.to_json();
     if (faults) link_json["faults"] = {{"to_board", faults->to_board_counters().to_json()},
                                        {"from_board", faults->from_board_counters().to_json()}};
-    if (!sr.events.empty()) link_json["events"] = sr.events;
     std::vector<rig::db::Stream> streams = {
         rig::db::Stream::from_c3x_words(rig::db::StreamKind::kRaw, src.rate_hz, input_words),
         rig::db::Stream::from_c3x_words(rig::db::StreamKind::kBoard, src.rate_hz, board_words),

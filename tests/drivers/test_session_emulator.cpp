@@ -49,7 +49,7 @@ SessionOptions test_options() {
 }
 
 struct LinkRun {
-  StreamResult result;
+  drivers_test::StreamOutcome result;
   std::vector<std::uint32_t> out;
 };
 
@@ -70,7 +70,7 @@ LinkRun run_session(Transport& t, const std::vector<std::uint32_t>& in, SessionO
     return run;
   }
   run.out.assign(in.size(), 0);
-  run.result = session.stream(in, run.out);
+  run.result = drivers_test::outcome_of(session.stream(in, run.out));
   return run;
 }
 

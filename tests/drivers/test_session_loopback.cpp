@@ -215,11 +215,11 @@ TEST(SessionLoopback, StreamsThroughALossyLineWithGoBackN) {
   const auto in = drivers_test::drift_words(5000, 1);
   std::vector<std::uint32_t> out(in.size());
   std::size_t last_progress = 0;
-  const StreamResult r = session.stream(in, out, [&](std::size_t done, std::size_t total) {
+  const auto r = drivers_test::outcome_of(session.stream(in, out, [&](std::size_t done, std::size_t total) {
     EXPECT_GE(done, last_progress);
     EXPECT_EQ(total, in.size());
     last_progress = done;
-  });
+  }));
   ASSERT_TRUE(r.ok) << r.error->message;
   EXPECT_EQ(r.samples_done, in.size());
   EXPECT_EQ(last_progress, in.size());
