@@ -1,6 +1,7 @@
 // `rig`: the harness's command line. Commands live in cmd_*.cpp and register themselves.
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <exception>
 #include <memory>
 #include <vector>
@@ -8,6 +9,7 @@
 #include <CLI/CLI.hpp>
 #include <fmt/core.h>
 
+#include "drivers/log.hpp"
 #include "rig/cli/command.hpp"
 #include "rig/support/errors.hpp"
 
@@ -34,6 +36,12 @@ int main(int argc, char** argv) {
   CLI::App app{"rig - hardware-in-the-loop test rig for Kalman-filtered MEMS gyro drift on TMS320VC33 boards"};
   app.set_version_flag("--version", std::string(RIG_VERSION_STRING));
   app.require_subcommand(1);
+  std::string log_level;
+  app.add_option("--log-level", log_level,
+                 "stderr log level, before the command: trace (every frame on the board link), debug (retransmit "
+                 "timeouts, NAKs), info (run events), warn, error, critical, off. Default: $RIG_LOG_LEVEL, else "
+                 "trace if RIG_LINK_TRACE=1, else warn")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
   app.footer("Exit codes: 0 success (all criteria passed), 1 acceptance failed, 2 bad input, usage or link error.");
 
   auto specs = registry();
@@ -53,6 +61,15 @@ int main(int argc, char** argv) {
     app.exit(e);
     return rig::kExitError;
   }
+  // The environment's default applies when --log-level is not given; a bad value is a usage error.
+  auto level = log_level.empty() ? drivers::logging::level_from_environment(std::getenv("RIG_LOG_LEVEL"),
+                                                                            std::getenv("RIG_LINK_TRACE"))
+                                 : drivers::logging::parse_level(log_level).value();
+  if (!level) {
+    fmt::print(stderr, "rig: error: {}\n", level.error().message);
+    return rig::kExitError;
+  }
+  drivers::logging::set_level(*level);
 
   try {
     for (auto& [sub, run] : commands)

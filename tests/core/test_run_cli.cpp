@@ -214,3 +214,35 @@ TEST_F(RunCli, KilledRunIsRecoveredAsAbortedNeverPassed) {
   EXPECT_EQ(doc["runs"][0]["status"], "aborted");
   EXPECT_NE(doc["runs"][0]["reason"].get<std::string>().find("recovered"), std::string::npos) << doc.dump();
 }
+
+// `rig --log-level` (or RIG_LOG_LEVEL) sets the drivers' logging facade: at trace every frame on
+// the board link is on stderr; at the default level the link logs nothing; bad levels exit 2.
+TEST_F(RunCli, LogLevelTraceShowsEveryLinkFrame) {
+  auto s = scenario("traced", "batch = 64", kPaperCriteria, 5000);
+  const std::string err = (dir_ / "err.txt").string();
+  Cmd traced = run(rig("--log-level trace run " + s.string() + " --db " + db_) + " >/dev/null 2>" + err);
+  ASSERT_EQ(traced.code, 0) << slurp(err);
+  const std::string log = slurp(err);
+  EXPECT_NE(log.find("[link] [trace] tx HELLO seq 1"), std::string::npos) << log.substr(0, 2000);
+  EXPECT_NE(log.find("[link] [trace] tx SAMPLES seq "), std::string::npos);
+  EXPECT_NE(log.find(" first_index 4992 count 8"), std::string::npos);  // the last, short batch
+  EXPECT_NE(log.find("[link] [trace] rx FILTERED seq "), std::string::npos);
+
+  Cmd quiet = run("RIG_LOG_LEVEL= RIG_LINK_TRACE= " + rig("run " + s.string() + " --db " + db_) + " >/dev/null 2>" + err);
+  ASSERT_EQ(quiet.code, 0) << slurp(err);
+  EXPECT_EQ(slurp(err).find("[link]"), std::string::npos) << slurp(err);
+
+  Cmd from_env = run("RIG_LOG_LEVEL=trace " + rig("run " + s.string() + " --db " + db_) + " >/dev/null 2>" + err);
+  ASSERT_EQ(from_env.code, 0);
+  EXPECT_NE(slurp(err).find("[link] [trace] rx FILTERED seq "), std::string::npos);
+
+  EXPECT_EQ(run(std::string(RIG_BINARY) + " --log-level loud ports >/dev/null 2>" + err).code, 2);
+  EXPECT_NE(slurp(err).find("--log-level: loud not in {trace,debug,info,warn,error,critical,off}"), std::string::npos)
+      << slurp(err);
+  EXPECT_EQ(run("RIG_LOG_LEVEL=loud " + std::string(RIG_BINARY) + " ports >/dev/null 2>" + err).code, 2);
+  EXPECT_NE(slurp(err).find("RIG_LOG_LEVEL=loud is no log level (expected one of trace, debug, info, warn, error, "
+                            "critical, off)"),
+            std::string::npos)
+      << slurp(err);
+  EXPECT_NE(run(std::string(RIG_BINARY) + " --help").out.find("--log-level"), std::string::npos);
+}

@@ -3,13 +3,18 @@
 // against a board whose "filter" has a closed form (out = ~in), so the output is checkable.
 #include <atomic>
 #include <chrono>
+#include <sstream>
 #include <thread>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <spdlog/sinks/ostream_sink.h>
+#include <spdlog/sinks/stdout_sinks.h>
 
 #include "drivers/fault_injector.hpp"
 #include "drivers/frame_io.hpp"
 #include "drivers/link_session.hpp"
+#include "drivers/log.hpp"
 #include "drivers/loopback_transport.hpp"
 #include "support.hpp"
 
@@ -28,7 +33,10 @@ struct FakeBoardOptions {
 // is bitwise NOT, an independent closed form for the expected output.
 class FakeBoard {
  public:
-  FakeBoard(std::unique_ptr<Transport> t, FakeBoardOptions o) : t_(std::move(t)), o_(o) {
+  // reply_delay_ms: the board spends this long on every SAMPLES frame (a board too slow for the
+  // sample rate).
+  FakeBoard(std::unique_ptr<Transport> t, FakeBoardOptions o, int reply_delay_ms = 0)
+      : t_(std::move(t)), o_(o), reply_delay_ms_(reply_delay_ms) {
     thread_ = std::thread([this] { loop(); });
   }
   ~FakeBoard() {
@@ -93,6 +101,7 @@ class FakeBoard {
       case WIRE_SAMPLES: {
         wire_samples s{};
         wire_unpack_samples(&in, &s);
+        if (reply_delay_ms_ > 0) std::this_thread::sleep_for(std::chrono::milliseconds(reply_delay_ms_));
         if (!configured_) {
           wire_error e{WIRE_ERR_NOT_CONFIGURED, 0};
           wire_pack_error(&f, &e);
@@ -121,6 +130,7 @@ class FakeBoard {
 
   std::unique_ptr<Transport> t_;
   FakeBoardOptions o_;
+  int reply_delay_ms_;
   std::atomic<bool> stop_{false};
   std::thread thread_;
   bool configured_ = false;
@@ -230,4 +240,112 @@ TEST(SessionLoopback, StreamsThroughALossyLineWithGoBackN) {
   EXPECT_GT(line.from_board_counters().frames_duplicated, 0u);
   EXPECT_GT(r.stats.duplicates, 0u);
   EXPECT_EQ(r.stats.samples, in.size());
+}
+
+// Frame traces go through the logging facade's "link" logger at trace level, and nothing is
+// logged at the default level.
+TEST(SessionLoopback, FrameTracesGoThroughTheLinkLoggerAtTraceLevel) {
+  std::ostringstream captured;
+  struct Restore {
+    ~Restore() {
+      logging::set_level(logging::Level::warn);
+      logging::set_sink(std::make_shared<spdlog::sinks::stderr_sink_mt>());
+    }
+  } restore;
+  logging::set_sink(std::make_shared<spdlog::sinks::ostream_sink_mt>(captured));
+  logging::set_level(logging::Level::trace);
+
+  auto [host, board] = make_loopback_pair();
+  FakeBoard fake(std::move(board), FakeBoardOptions{});
+  SessionOptions o = fast_options();
+  o.request_timeout_ms = 2000;  // one try each: the seqs below are exact
+  o.batch_samples = 16;
+  LinkSession session(*host, o);
+  ASSERT_TRUE(session.handshake());
+  ASSERT_TRUE(session.configure(drivers_test::paper_config()));
+  ASSERT_TRUE(session.reset());
+  const auto in = drivers_test::drift_words(40, 3);
+  std::vector<std::uint32_t> out(in.size());
+  ASSERT_TRUE(session.stream(in, out));
+  const std::string log = captured.str();
+  for (const char* line : {"[link] [trace] rx HELLO seq 0", "[link] [trace] tx HELLO seq 1", "[link] [trace] rx HELLO seq 1",
+                           "[link] [trace] tx CONFIGURE seq 2", "[link] [trace] rx ACK seq 2", "[link] [trace] tx RESET seq 3",
+                           "[link] [trace] tx SAMPLES seq 4 first_index 0 count 16",
+                           "[link] [trace] tx SAMPLES seq 6 first_index 32 count 8",
+                           "[link] [trace] rx FILTERED seq 5 first_index 16 count 16 cycles 1600"})
+    EXPECT_NE(log.find(line), std::string::npos) << line << "\n" << log;
+
+  captured.str("");
+  logging::set_level(logging::Level::warn);
+  ASSERT_TRUE(session.reset());
+  ASSERT_TRUE(session.stream(in, out));
+  EXPECT_EQ(captured.str(), "");
+}
+
+TEST(Logging, LevelsFromNamesAndTheEnvironment) {
+  EXPECT_EQ(logging::parse_level("trace"), logging::Level::trace);
+  EXPECT_EQ(logging::parse_level("warn"), logging::Level::warn);
+  EXPECT_EQ(logging::parse_level("error"), logging::Level::err);
+  EXPECT_EQ(logging::parse_level("off"), logging::Level::off);
+  EXPECT_FALSE(logging::parse_level("warning"));  // only the names --log-level documents
+  EXPECT_FALSE(logging::parse_level("TRACE"));
+  EXPECT_EQ(logging::level_name(logging::Level::err), "error");
+
+  EXPECT_EQ(*logging::level_from_environment(nullptr, nullptr), logging::Level::warn);
+  EXPECT_EQ(*logging::level_from_environment("debug", nullptr), logging::Level::debug);
+  EXPECT_EQ(*logging::level_from_environment("", nullptr), logging::Level::warn);
+  EXPECT_EQ(*logging::level_from_environment(nullptr, "1"), logging::Level::trace);  // the old switch
+  EXPECT_EQ(*logging::level_from_environment(nullptr, "0"), logging::Level::warn);
+  EXPECT_EQ(*logging::level_from_environment("error", "1"), logging::Level::err);  // RIG_LOG_LEVEL wins
+  auto bad = logging::level_from_environment("loud", nullptr);
+  ASSERT_FALSE(bad);
+  EXPECT_EQ(bad.error().kind, ErrorKind::usage);
+  EXPECT_EQ(bad.error().message,
+            "RIG_LOG_LEVEL=loud is no log level (expected one of trace, debug, info, warn, error, critical, off)");
+}
+
+// Pacing through the real threads: no batch leaves before its due time, so the run cannot end
+// before the last batch is due; a board that needs 20 ms for a batch due every 8 ms overruns on
+// every batch (batch k answers no earlier than 20 (k + 1) ms, due at 8 k ms: >= 12 k + 20 ms late).
+TEST(SessionLoopback, PacedStreamCountsABoardTooSlowForTheRate) {
+  auto [host, board] = make_loopback_pair();
+  FakeBoard fake(std::move(board), FakeBoardOptions{}, 20);
+  SessionOptions o = fast_options();
+  o.batch_samples = 16;
+  o.pacing_samples_per_s = 2000;  // one batch period = 8 ms, the default overrun deadline
+  LinkSession session(*host, o);
+  ASSERT_TRUE(session.handshake());
+  ASSERT_TRUE(session.configure(drivers_test::paper_config()));
+  ASSERT_TRUE(session.reset());
+  const auto in = drivers_test::drift_words(160, 4);
+  std::vector<std::uint32_t> out(in.size());
+  const auto r = drivers_test::outcome_of(session.stream(in, out));
+  ASSERT_TRUE(r.ok) << r.error->message;
+  for (std::size_t i = 0; i < in.size(); ++i) ASSERT_EQ(out[i], ~in[i]) << "sample " << i;
+  EXPECT_EQ(r.stats.pacing_samples_per_s, 2000);
+  EXPECT_EQ(r.stats.overrun_deadline_ms, 8);
+  EXPECT_EQ(r.stats.overruns, 10u);
+  EXPECT_GE(r.stats.worst_lateness_ms, 12 * 9 + 20);
+  EXPECT_GE(r.stats.duration_s, 0.2);  // 10 batches of 20 ms, one after the other
+  EXPECT_EQ(r.stats.to_json()["overruns"], 10);
+}
+
+TEST(SessionLoopback, PacedStreamSendsNoBatchBeforeItsDueTime) {
+  auto [host, board] = make_loopback_pair();
+  FakeBoard fake(std::move(board), FakeBoardOptions{});
+  SessionOptions o = fast_options();
+  o.batch_samples = 16;
+  o.pacing_samples_per_s = 2000;
+  LinkSession session(*host, o);
+  ASSERT_TRUE(session.handshake());
+  ASSERT_TRUE(session.configure(drivers_test::paper_config()));
+  ASSERT_TRUE(session.reset());
+  const auto in = drivers_test::drift_words(160, 5);
+  std::vector<std::uint32_t> out(in.size());
+  const auto r = drivers_test::outcome_of(session.stream(in, out));
+  ASSERT_TRUE(r.ok) << r.error->message;
+  // The last batch (first_index 144) is due 72 ms after the start: unpaced, this takes ~1 ms.
+  EXPECT_GE(r.stats.duration_s, 0.072);
+  EXPECT_GT(r.stats.worst_lateness_ms, 0);  // every reply comes after its send, which is not before its due time
+  for (std::size_t i = 0; i < in.size(); ++i) ASSERT_EQ(out[i], ~in[i]) << "sample " << i;
 }
