@@ -224,8 +224,10 @@ StreamProtocol::StreamProtocol(StreamPlan plan, std::span<const std::uint32_t> i
   plan_.batch_samples = std::clamp(plan_.batch_samples, 1u, static_cast<unsigned>(WIRE_MAX_SAMPLES));
   plan_.window_frames = std::clamp(plan_.window_frames, 1u, static_cast<unsigned>(WIRE_REPLY_CACHE));
   if (out_.size() < in_.size()) throw std::logic_error("StreamProtocol: output shorter than input");
+  // Default deadline: the window's span in real time. A reply later than that keeps the batch due
+  // window_frames periods later from going out on time: the real-time stream stalls.
   if (plan_.pacing_samples_per_s > 0 && plan_.overrun_deadline_ms <= 0)
-    plan_.overrun_deadline_ms = 1000.0 * plan_.batch_samples / plan_.pacing_samples_per_s;
+    plan_.overrun_deadline_ms = 1000.0 * plan_.window_frames * plan_.batch_samples / plan_.pacing_samples_per_s;
   if (plan_.pacing_samples_per_s <= 0) plan_.overrun_deadline_ms = 0;
   stats_.batch_samples = plan_.batch_samples;
   stats_.window_frames = plan_.window_frames;

@@ -52,7 +52,7 @@ struct LinkStats {
   unsigned batch_samples = 0, window_frames = 0;
   // Pacing (SessionOptions::pacing_samples_per_s; all 0 when unpaced). A batch is due at
   // first_index / rate after the (re)start; its lateness is when its first FILTERED arrived minus
-  // that due time; an overrun is a batch later than overrun_deadline_ms.
+  // that due time; an overrun is a batch later than overrun_deadline_ms (the deadline used).
   double pacing_samples_per_s = 0, overrun_deadline_ms = 0;
   std::uint64_t overruns = 0;
   double worst_lateness_ms = 0;
@@ -154,7 +154,7 @@ struct StreamPlan {
   bool adaptive_timeout = true;
   int link_timeout_ms = 3000, run_timeout_ms = 0;
   double pacing_samples_per_s = 0;  // 0 = unpaced
-  double overrun_deadline_ms = 0;   // 0 = one batch period (batch_samples / rate)
+  double overrun_deadline_ms = 0;   // 0 = the window's span: window_frames * batch_samples / rate
   bool restart_on_board_reset = false;
   unsigned max_restarts = 2;
   std::uint32_t boot_count = 0;  // the board's, from the handshake

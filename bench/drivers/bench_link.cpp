@@ -3,6 +3,9 @@
 // 11520 / 4 = 2880 samples/s; the requirement is >= 90 % of it (2592 samples/s) end to end.
 // Counters: samples_per_s, capacity_ratio (achieved / 2880), framing_ratio (the best any
 // protocol with this frame layout can do: payload bytes / line bytes of a FILTERED frame).
+// The paced case streams at a fixed real-time rate below the line's capacity (2500 samples/s,
+// 87 %): overruns (batches answered later than the window's span after their due time) must be 0,
+// worst_lateness_ms says how close it came.
 #include <cstdlib>
 #include <random>
 
@@ -42,9 +45,10 @@ wire_configure config() {
 void BM_LinkAt115200(benchmark::State& state) {
   const auto batch = static_cast<unsigned>(state.range(0));
   const auto window = static_cast<unsigned>(state.range(1));
+  const auto rate = static_cast<double>(state.range(2));
   // ~20 s of line time: long enough that the pipeline fill (one window, ~0.4 s) is amortised
-  // as it is in a real run, short enough for a benchmark.
-  const std::size_t n = 57600;
+  // as it is in a real run, short enough for a benchmark (10 s when paced).
+  const std::size_t n = rate > 0 ? static_cast<std::size_t>(10 * rate) : 57600;
   std::mt19937_64 rng(1);
   std::normal_distribution<double> noise(0.0, 8e-4);
   std::vector<std::uint32_t> in(n), out(n);
@@ -60,6 +64,7 @@ void BM_LinkAt115200(benchmark::State& state) {
   o.window_frames = window;
   o.frame_timeout_ms = 3000;
   o.link_timeout_ms = 5000;
+  o.pacing_samples_per_s = rate;
   drivers::LinkSession session(emu, o);
   if (auto h = session.handshake(); !h) {
     state.SkipWithError(h.error().message.c_str());
@@ -95,12 +100,22 @@ void BM_LinkAt115200(benchmark::State& state) {
   state.counters["rtt_p99_ms"] = stats.rtt_p99_ms;
   state.counters["retransmits"] = static_cast<double>(stats.retransmits);
   state.counters["timeouts"] = static_cast<double>(stats.timeouts);
+  state.counters["overruns"] = static_cast<double>(stats.overruns);
+  state.counters["worst_lateness_ms"] = stats.worst_lateness_ms;
   state.SetItemsProcessed(static_cast<std::int64_t>(n));
 }
 
 }  // namespace
 
-// {batch samples per frame, window frames}: the production setting first, then smaller frames.
-BENCHMARK(BM_LinkAt115200)->Args({128, 8})->Args({64, 8})->Args({32, 8})->Iterations(1)->UseRealTime()->Unit(benchmark::kSecond);
+// {batch samples per frame, window frames, pacing samples/s (0 = unpaced)}: the production
+// setting first, then smaller frames, then a paced run.
+BENCHMARK(BM_LinkAt115200)
+    ->Args({128, 8, 0})
+    ->Args({64, 8, 0})
+    ->Args({32, 8, 0})
+    ->Args({128, 8, 2500})
+    ->Iterations(1)
+    ->UseRealTime()
+    ->Unit(benchmark::kSecond);
 
 BENCHMARK_MAIN();

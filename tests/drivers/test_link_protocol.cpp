@@ -678,10 +678,13 @@ TEST(StreamProtocol, PacingDoesNotHoldBackResends) {
 }
 
 TEST(StreamProtocol, OverrunsCountRepliesLaterThanTheDeadline) {
-  StreamPlan p = plan(10, 4);
-  p.pacing_samples_per_s = 1000;  // deadline defaults to one batch period: 10 samples / 1000 per s = 10 ms
+  StreamPlan p = plan(10, 1);
+  p.pacing_samples_per_s = 1000;  // the deadline defaults to the window's span: 1 x 10 samples / 1000 per s = 10 ms
   Stream r(p, 30);
   EXPECT_DOUBLE_EQ(r.proto.stats(T0).overrun_deadline_ms, 10);
+  StreamPlan wide = plan(10, 4);
+  wide.pacing_samples_per_s = 1000;
+  EXPECT_DOUBLE_EQ(Stream(wide, 30).proto.stats(T0).overrun_deadline_ms, 40);
   r.send(T0);
   r.proto.on_frame(filtered(1, r.in, 0, 10), at(4));    // due 0: 4 ms late
   r.send(at(10));

@@ -304,15 +304,16 @@ TEST(Logging, LevelsFromNamesAndTheEnvironment) {
             "RIG_LOG_LEVEL=loud is no log level (expected one of trace, debug, info, warn, error, critical, off)");
 }
 
-// Pacing through the real threads: no batch leaves before its due time, so the run cannot end
-// before the last batch is due; a board that needs 20 ms for a batch due every 8 ms overruns on
-// every batch (batch k answers no earlier than 20 (k + 1) ms, due at 8 k ms: >= 12 k + 20 ms late).
+// Pacing through the real threads: a board that needs 20 ms for a batch due every 8 ms overruns
+// on every batch (batch k answers no earlier than 20 (k + 1) ms, due at 8 k ms: >= 12 k + 20 ms
+// late, beyond the 8 ms a window of one batch spans).
 TEST(SessionLoopback, PacedStreamCountsABoardTooSlowForTheRate) {
   auto [host, board] = make_loopback_pair();
   FakeBoard fake(std::move(board), FakeBoardOptions{}, 20);
   SessionOptions o = fast_options();
   o.batch_samples = 16;
-  o.pacing_samples_per_s = 2000;  // one batch period = 8 ms, the default overrun deadline
+  o.window_frames = 1;
+  o.pacing_samples_per_s = 2000;  // one batch period = 8 ms = the default overrun deadline with window 1
   LinkSession session(*host, o);
   ASSERT_TRUE(session.handshake());
   ASSERT_TRUE(session.configure(drivers_test::paper_config()));
