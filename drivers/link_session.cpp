@@ -24,6 +24,14 @@ int ms_until(LinkTime t, int lo, int hi) {
   return static_cast<int>(std::clamp<long long>(ms, lo, hi));
 }
 
+// A read or write that did not transfer data: "sending HELLO to tty ...: link closed (EOF)".
+Error io_failure(const IoResult& r, const std::string& where, int write_timeout_ms) {
+  if (r.status == IoStatus::closed) return make_error(ErrorKind::closed, fmt::format("{}: link closed ({})", where, r.message));
+  if (r.status == IoStatus::timeout)
+    return make_error(ErrorKind::timeout, fmt::format("{}: line blocked for {} ms", where, write_timeout_ms));
+  return make_error(ErrorKind::io, fmt::format("{}: {}", where, r.message));
+}
+
 void trace_rx(spdlog::logger& log, int rc, const wire_frame& f) {
   if (log.should_log(spdlog::level::trace)) log.trace("rx {}", describe_frame(rc, f));
 }
@@ -37,16 +45,10 @@ LinkSession::~LinkSession() = default;
 Expected<void, Error> LinkSession::send(std::span<const std::uint8_t> bytes, const char* what) {
   const IoResult w = t_.write(bytes, opt_.write_timeout_ms);
   traffic_.bytes_sent += w.bytes;
-  switch (w.status) {
-    case IoStatus::data: ++traffic_.frames_sent; return {};
-    case IoStatus::closed:
-      return unexpected(make_error(ErrorKind::closed, fmt::format("sending {} to {}: link closed ({})", what, t_.describe(), w.message)));
-    case IoStatus::error:
-      return unexpected(make_error(ErrorKind::io, fmt::format("sending {} to {}: {}", what, t_.describe(), w.message)));
-    case IoStatus::timeout: break;
-  }
-  return unexpected(make_error(ErrorKind::timeout, fmt::format("sending {} to {}: line blocked for {} ms", what,
-                                                               t_.describe(), opt_.write_timeout_ms)));
+  if (w.status != IoStatus::data)
+    return unexpected(io_failure(w, fmt::format("sending {} to {}", what, t_.describe()), opt_.write_timeout_ms));
+  ++traffic_.frames_sent;
+  return {};
 }
 
 // Reads and decodes until on_frame(rc, frame) returns true or the deadline passes.
@@ -56,11 +58,8 @@ Expected<void, Error> LinkSession::receive_until(LinkTime deadline, const char* 
   bool stop = false;
   while (!stop && Clock::now() < deadline) {
     const IoResult r = t_.read(buf, ms_until(deadline, 1, 1000));
-    if (r.status == IoStatus::closed)
-      return unexpected(make_error(ErrorKind::closed, fmt::format("{} on {}: link closed ({})", doing, t_.describe(), r.message)));
-    if (r.status == IoStatus::error)
-      return unexpected(make_error(ErrorKind::io, fmt::format("{} on {}: {}", doing, t_.describe(), r.message)));
-    if (r.status != IoStatus::data) continue;
+    if (r.status == IoStatus::timeout) continue;
+    if (r.status != IoStatus::data) return unexpected(io_failure(r, fmt::format("{} on {}", doing, t_.describe()), 0));
     traffic_.bytes_received += r.bytes;
     decoder_.push(std::span<const std::uint8_t>(buf.data(), r.bytes), [&](int rc, wire_frame& f) {
       trace_rx(log_, rc, f);
@@ -103,11 +102,8 @@ Expected<void, Error> LinkSession::drain_boot_noise() {
   while (!fatal && Clock::now() - start <= std::chrono::milliseconds(opt_.boot_drain_max_ms) &&
          Clock::now() - last_byte <= std::chrono::milliseconds(opt_.boot_quiet_ms)) {
     const IoResult r = t_.read(buf, 10);
-    if (r.status == IoStatus::closed)
-      return unexpected(make_error(ErrorKind::closed, fmt::format("handshake on {}: link closed ({})", t_.describe(), r.message)));
-    if (r.status == IoStatus::error)
-      return unexpected(make_error(ErrorKind::io, fmt::format("handshake on {}: {}", t_.describe(), r.message)));
-    if (r.status != IoStatus::data) continue;
+    if (r.status == IoStatus::timeout) continue;
+    if (r.status != IoStatus::data) return unexpected(io_failure(r, "handshake on " + t_.describe(), 0));
     last_byte = Clock::now();
     traffic_.bytes_received += r.bytes;
     decoder_.push(std::span<const std::uint8_t>(buf.data(), r.bytes), [&](int rc, wire_frame& f) {
@@ -209,6 +205,21 @@ void LinkSession::pump(StreamProtocol& proto, const ProgressFn& progress) {
         proto.on_write_failed(*tx, w, opt_.write_timeout_ms);
     }
   });
+  // Stops and joins the writer however this function ends (a throwing progress callback too).
+  struct Joiner {
+    std::mutex& m;
+    std::condition_variable& cv;
+    bool& stop;
+    std::thread& writer;
+    ~Joiner() {
+      {
+        std::lock_guard lk(m);
+        stop = true;
+      }
+      cv.notify_all();
+      writer.join();
+    }
+  } joiner{m, cv, stop, writer};
   std::vector<std::uint8_t> buf(4096);
   std::size_t reported = proto.samples_done();
   // What the log has been told: retransmit timeouts and NAKs at debug, run events at info.
@@ -252,12 +263,6 @@ void LinkSession::pump(StreamProtocol& proto, const ProgressFn& progress) {
     cv.notify_all();
     if (progress && done != reported) progress(reported = done, proto.total_samples());
   }
-  {
-    std::lock_guard lk(m);
-    stop = true;
-  }
-  cv.notify_all();
-  writer.join();
 }
 
 Expected<LinkStats, Error> LinkSession::stream(std::span<const std::uint32_t> input_words,

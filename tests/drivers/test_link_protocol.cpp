@@ -44,7 +44,17 @@ wire_samples decode_samples(const Transmission& t) {
   return s;
 }
 
-// A board reply: FILTERED carrying ~input (or `fill` when non-zero) for [first, first + count).
+// A board reply with the given seq, packed by the real codec.
+template <class Payload>
+wire_frame board_frame(unsigned seq, const Payload& payload, int (*pack)(wire_frame*, const Payload*)) {
+  wire_frame f{};
+  EXPECT_EQ(pack(&f, &payload), WIRE_OK);
+  f.version = WIRE_PROTOCOL_VERSION;
+  f.seq = seq;
+  return f;
+}
+
+// FILTERED carrying ~input (or `fill` when non-zero) for [first, first + count).
 wire_frame filtered(unsigned seq, const std::vector<std::uint32_t>& in, std::size_t first, unsigned count,
                     std::uint32_t fill = 0, std::uint32_t cycles = 100) {
   wire_filtered m{};
@@ -52,47 +62,19 @@ wire_frame filtered(unsigned seq, const std::vector<std::uint32_t>& in, std::siz
   m.count = count;
   m.cycles = cycles;
   for (unsigned i = 0; i < count; ++i) m.words[i] = fill ? fill : ~in[first + i];
-  wire_frame f{};
-  EXPECT_EQ(wire_pack_filtered(&f, &m), WIRE_OK);
-  f.version = WIRE_PROTOCOL_VERSION;
-  f.seq = seq;
-  return f;
+  return board_frame(seq, m, wire_pack_filtered);
 }
 
 wire_frame nak(unsigned seq, unsigned reason, std::uint32_t expected) {
-  wire_nak m{reason, expected};
-  wire_frame f{};
-  EXPECT_EQ(wire_pack_nak(&f, &m), WIRE_OK);
-  f.version = WIRE_PROTOCOL_VERSION;
-  f.seq = seq;
-  return f;
+  return board_frame(seq, wire_nak{reason, expected}, wire_pack_nak);
 }
-
 wire_frame error(unsigned seq, unsigned code, std::uint32_t detail) {
-  wire_error m{code, detail};
-  wire_frame f{};
-  EXPECT_EQ(wire_pack_error(&f, &m), WIRE_OK);
-  f.version = WIRE_PROTOCOL_VERSION;
-  f.seq = seq;
-  return f;
+  return board_frame(seq, wire_error{code, detail}, wire_pack_error);
 }
-
+wire_frame ack(unsigned seq, unsigned acked) { return board_frame(seq, wire_ack{acked}, wire_pack_ack); }
 wire_frame hello(unsigned seq, std::uint32_t boot_count, unsigned proto_version = WIRE_PROTOCOL_VERSION) {
-  wire_hello h{7, 0x00010002, proto_version, WIRE_FLOAT_C3X, WIRE_MAX_SAMPLES, 4, boot_count, 75000000};
-  wire_frame f{};
-  EXPECT_EQ(wire_pack_hello(&f, &h), WIRE_OK);
-  f.version = WIRE_PROTOCOL_VERSION;
-  f.seq = seq;
-  return f;
-}
-
-wire_frame ack(unsigned seq, unsigned acked) {
-  wire_ack a{acked};
-  wire_frame f{};
-  EXPECT_EQ(wire_pack_ack(&f, &a), WIRE_OK);
-  f.version = WIRE_PROTOCOL_VERSION;
-  f.seq = seq;
-  return f;
+  return board_frame(seq, wire_hello{7, 0x00010002, proto_version, WIRE_FLOAT_C3X, WIRE_MAX_SAMPLES, 4, boot_count, 75000000},
+                     wire_pack_hello);
 }
 
 StreamPlan plan(unsigned batch, unsigned window) {

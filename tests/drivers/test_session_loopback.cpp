@@ -304,27 +304,39 @@ TEST(Logging, LevelsFromNamesAndTheEnvironment) {
             "RIG_LOG_LEVEL=loud is no log level (expected one of trace, debug, info, warn, error, critical, off)");
 }
 
+namespace {
+
+// A paced stream of `n` samples in batches of 16 at 2000 samples/s (one batch every 8 ms)
+// against a fake board that spends `reply_delay_ms` on each batch.
+drivers_test::StreamOutcome paced_run(int reply_delay_ms, unsigned window, std::size_t n, std::vector<std::uint32_t>& in) {
+  auto [host, board] = make_loopback_pair();
+  FakeBoard fake(std::move(board), FakeBoardOptions{}, reply_delay_ms);
+  SessionOptions o = fast_options();
+  o.batch_samples = 16;
+  o.window_frames = window;
+  o.pacing_samples_per_s = 2000;
+  LinkSession session(*host, o);
+  EXPECT_TRUE(session.handshake());
+  EXPECT_TRUE(session.configure(drivers_test::paper_config()));
+  EXPECT_TRUE(session.reset());
+  in = drivers_test::drift_words(n, 4);
+  std::vector<std::uint32_t> out(in.size());
+  auto r = drivers_test::outcome_of(session.stream(in, out));
+  for (std::size_t i = 0; i < in.size(); ++i) EXPECT_EQ(out[i], ~in[i]) << "sample " << i;
+  return r;
+}
+
+}  // namespace
+
 // Pacing through the real threads: a board that needs 20 ms for a batch due every 8 ms overruns
 // on every batch (batch k answers no earlier than 20 (k + 1) ms, due at 8 k ms: >= 12 k + 20 ms
 // late, beyond the 8 ms a window of one batch spans).
 TEST(SessionLoopback, PacedStreamCountsABoardTooSlowForTheRate) {
-  auto [host, board] = make_loopback_pair();
-  FakeBoard fake(std::move(board), FakeBoardOptions{}, 20);
-  SessionOptions o = fast_options();
-  o.batch_samples = 16;
-  o.window_frames = 1;
-  o.pacing_samples_per_s = 2000;  // one batch period = 8 ms = the default overrun deadline with window 1
-  LinkSession session(*host, o);
-  ASSERT_TRUE(session.handshake());
-  ASSERT_TRUE(session.configure(drivers_test::paper_config()));
-  ASSERT_TRUE(session.reset());
-  const auto in = drivers_test::drift_words(160, 4);
-  std::vector<std::uint32_t> out(in.size());
-  const auto r = drivers_test::outcome_of(session.stream(in, out));
+  std::vector<std::uint32_t> in;
+  const auto r = paced_run(20, 1, 160, in);
   ASSERT_TRUE(r.ok) << r.error->message;
-  for (std::size_t i = 0; i < in.size(); ++i) ASSERT_EQ(out[i], ~in[i]) << "sample " << i;
   EXPECT_EQ(r.stats.pacing_samples_per_s, 2000);
-  EXPECT_EQ(r.stats.overrun_deadline_ms, 8);
+  EXPECT_EQ(r.stats.overrun_deadline_ms, 8);  // the default: window 1 x 16 samples / 2000 per s
   EXPECT_EQ(r.stats.overruns, 10u);
   EXPECT_GE(r.stats.worst_lateness_ms, 12 * 9 + 20);
   EXPECT_GE(r.stats.duration_s, 0.2);  // 10 batches of 20 ms, one after the other
@@ -332,21 +344,11 @@ TEST(SessionLoopback, PacedStreamCountsABoardTooSlowForTheRate) {
 }
 
 TEST(SessionLoopback, PacedStreamSendsNoBatchBeforeItsDueTime) {
-  auto [host, board] = make_loopback_pair();
-  FakeBoard fake(std::move(board), FakeBoardOptions{});
-  SessionOptions o = fast_options();
-  o.batch_samples = 16;
-  o.pacing_samples_per_s = 2000;
-  LinkSession session(*host, o);
-  ASSERT_TRUE(session.handshake());
-  ASSERT_TRUE(session.configure(drivers_test::paper_config()));
-  ASSERT_TRUE(session.reset());
-  const auto in = drivers_test::drift_words(160, 5);
-  std::vector<std::uint32_t> out(in.size());
-  const auto r = drivers_test::outcome_of(session.stream(in, out));
+  std::vector<std::uint32_t> in;
+  const auto r = paced_run(0, 8, 160, in);
   ASSERT_TRUE(r.ok) << r.error->message;
   // The last batch (first_index 144) is due 72 ms after the start: unpaced, this takes ~1 ms.
   EXPECT_GE(r.stats.duration_s, 0.072);
   EXPECT_GT(r.stats.worst_lateness_ms, 0);  // every reply comes after its send, which is not before its due time
-  for (std::size_t i = 0; i < in.size(); ++i) ASSERT_EQ(out[i], ~in[i]) << "sample " << i;
+  EXPECT_EQ(r.stats.overrun_deadline_ms, 64);  // 8 x 16 / 2000 s
 }
