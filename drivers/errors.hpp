@@ -44,11 +44,11 @@ struct Error {
   std::string message;  // says what happened and where (device, sample index...)
   // Context of a failed LinkSession::stream(): the run's statistics, among them samples_done
   // (output words [0, samples_done) are valid) and the events. Null for every other error.
-  std::shared_ptr<const LinkStats> link_stats;
+  std::shared_ptr<const LinkStats> link_stats = nullptr;  // (initialised: Error{kind, message} stays warning-free)
 
   LinkError as_exception() const { return LinkError(kind, message); }
 };
 
-inline Error make_error(ErrorKind kind, std::string message) { return Error{kind, std::move(message), nullptr}; }
+inline Error make_error(ErrorKind kind, std::string message) { return Error{kind, std::move(message)}; }
 
 }  // namespace drivers
