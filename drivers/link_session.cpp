@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <condition_variable>
+#include <stop_token>
 #include <mutex>
 #include <thread>
 
@@ -184,14 +185,16 @@ StreamPlan LinkSession::stream_plan() const {
 // window space or a pacing due time), this thread reads, decodes, feeds frames and timer ticks.
 void LinkSession::pump(StreamProtocol& proto, const ProgressFn& progress) {
   std::mutex m;
-  std::condition_variable cv;
-  bool stop = false;
-  std::thread writer([&] {
+  std::condition_variable_any cv;
+  // However this function ends (a throwing progress callback too), the jthread's destructor asks
+  // the writer to stop, which ends its wait, and joins it.
+  std::jthread writer([&](std::stop_token stop) {
     std::unique_lock lk(m);
-    while (!stop) {
+    while (!stop.stop_requested()) {
       auto tx = proto.next_transmission(Clock::now());
       if (!tx) {
-        cv.wait_until(lk, std::min(proto.next_transmission_time(), Clock::now() + std::chrono::seconds(1)));
+        cv.wait_until(lk, stop, std::min(proto.next_transmission_time(), Clock::now() + std::chrono::seconds(1)),
+                      [&] { return proto.next_transmission_time() <= Clock::now(); });
         continue;
       }
       lk.unlock();
@@ -205,21 +208,6 @@ void LinkSession::pump(StreamProtocol& proto, const ProgressFn& progress) {
         proto.on_write_failed(*tx, w, opt_.write_timeout_ms);
     }
   });
-  // Stops and joins the writer however this function ends (a throwing progress callback too).
-  struct Joiner {
-    std::mutex& m;
-    std::condition_variable& cv;
-    bool& stop;
-    std::thread& writer;
-    ~Joiner() {
-      {
-        std::lock_guard lk(m);
-        stop = true;
-      }
-      cv.notify_all();
-      writer.join();
-    }
-  } joiner{m, cv, stop, writer};
   std::vector<std::uint8_t> buf(4096);
   std::size_t reported = proto.samples_done();
   // What the log has been told: retransmit timeouts and NAKs at debug, run events at info.
