@@ -4,8 +4,8 @@
 // (tests/drivers/test_link_protocol.cpp) drive them transition by transition with made-up time.
 //
 // Time is injected: every call whose outcome depends on time takes `now`. Nothing here reads a
-// clock, sleeps, logs a decision that changes behaviour, or touches a transport. Not thread-safe:
-// the session serialises access with one mutex.
+// clock, sleeps, logs or touches a transport. Not thread-safe: the session serialises access
+// with one mutex.
 #pragma once
 
 #include <chrono>
