@@ -13,7 +13,7 @@ enum class ErrorKind {
   none,
   usage,             // a port string or option the drivers do not understand
   not_found,         // no such device / host / executable
-  busy,              // port held by another process
+  busy,              // port held by another process (Error::holder_pid says which, when known)
   permission,        // no access rights to the device
   bad_config,        // the port refused a setting (baud, parity...), or the board refused CONFIGURE
   io,                // an OS-level read/write/ioctl failure
@@ -29,20 +29,27 @@ std::string_view to_string(ErrorKind kind) noexcept;
 
 class LinkError : public std::runtime_error {
  public:
-  LinkError(ErrorKind kind, const std::string& message) : std::runtime_error(message), kind_(kind) {}
+  LinkError(ErrorKind kind, const std::string& message, long holder_pid = 0)
+      : std::runtime_error(message), kind_(kind), holder_pid_(holder_pid) {}
   ErrorKind kind() const noexcept { return kind_; }
+  long holder_pid() const noexcept { return holder_pid_; }  // busy: see Error::holder_pid
 
  private:
   ErrorKind kind_;
+  long holder_pid_;
 };
 
 struct Error {
   ErrorKind kind = ErrorKind::none;
   std::string message;  // says what happened and where (device, sample index...)
+  long holder_pid = 0;  // busy: the process holding the port, when known (0 = unknown)
 
-  LinkError as_exception() const { return LinkError(kind, message); }
+  LinkError as_exception() const { return LinkError(kind, message, holder_pid); }
 };
 
-inline Error make_error(ErrorKind kind, std::string message) { return Error{kind, std::move(message)}; }
+inline Error make_error(ErrorKind kind, std::string message) { return Error{kind, std::move(message), 0}; }
+inline Error make_busy_error(std::string message, long holder_pid) {
+  return Error{ErrorKind::busy, std::move(message), holder_pid};
+}
 
 }  // namespace drivers

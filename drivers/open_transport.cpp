@@ -1,9 +1,13 @@
 #include "drivers/open_transport.hpp"
 
+#include <charconv>
+#include <optional>
 #include <sstream>
+#include <string_view>
 
 #include <fmt/format.h>
 
+#include "drivers/rfc2217_transport.hpp"
 #include "drivers/tcp_transport.hpp"
 #include "drivers/tty_transport.hpp"
 
@@ -11,29 +15,89 @@ namespace drivers {
 
 namespace {
 constexpr const char* kForms =
-    "expected a serial device (/dev/ttyUSB0), pty:PATH, tcp://HOST:PORT, or emulator[:ARGS]";
+    "expected a serial device (/dev/ttyUSB0), pty:PATH, tcp://HOST:PORT, rfc2217://HOST:PORT[?baud=N], or "
+    "emulator[:ARGS]";
+constexpr unsigned kMinBaud = 50, kMaxBaud = 12'000'000;
 
 Error usage(const std::string& port, const std::string& why) {
   return make_error(ErrorKind::usage, fmt::format("port \"{}\": {}; {}", port, why, kForms));
+}
+
+// A decimal number in [lo, hi]; anything else (sign, spaces, overflow) is nullopt. Numbers are
+// checked as 64-bit values, so 65536 or 4294967297 are out of range, never wrapped.
+std::optional<std::uint64_t> number_in(std::string_view text, std::uint64_t lo, std::uint64_t hi) {
+  if (text.empty() || text.size() > 19 || text.find_first_not_of("0123456789") != std::string_view::npos) return std::nullopt;
+  std::uint64_t v = 0;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (ec != std::errc() || end != text.data() + text.size() || v < lo || v > hi) return std::nullopt;
+  return v;
+}
+
+// SCHEME://HOST:PORT[?k=v&...] after the scheme: host (IPv6 in brackets), port, options.
+Expected<ParsedPort, Error> parse_network(const std::string& port, std::string_view rest, PortKind kind) {
+  std::string_view query;
+  const auto q = rest.find('?');
+  const bool has_query = q != std::string_view::npos;
+  if (has_query) {
+    query = rest.substr(q + 1);
+    rest = rest.substr(0, q);
+  }
+  const auto colon = rest.rfind(':');
+  if (colon == std::string_view::npos || colon == 0 || colon + 1 == rest.size())
+    return unexpected(usage(port, "a network port needs HOST:PORT"));
+  std::string host(rest.substr(0, colon));
+  if (host.front() == '[') {
+    if (host.size() < 3 || host.back() != ']') return unexpected(usage(port, "an IPv6 host goes in brackets: [::1]:4001"));
+    host = host.substr(1, host.size() - 2);
+  } else if (host.find(':') != std::string::npos) {
+    return unexpected(usage(port, "an IPv6 host goes in brackets: [::1]:4001"));
+  }
+  const std::string_view service = rest.substr(colon + 1);
+  const auto number = number_in(service, 1, 65535);
+  if (!number) return unexpected(usage(port, fmt::format("\"{}\" is not a TCP port number (1 to 65535)", service)));
+  ParsedPort p{kind, host, std::to_string(*number), {}, {}};
+  if (!has_query) return p;
+  if (query.empty()) return unexpected(usage(port, "an empty option list after '?'"));
+  if (kind == PortKind::tcp)
+    return unexpected(usage(port, "tcp:// is a raw byte stream and takes no options (it cannot set the line); "
+                                  "rfc2217:// can: rfc2217://HOST:PORT?baud=115200"));
+  while (!query.empty()) {
+    const auto amp = query.find('&');
+    const std::string_view item = query.substr(0, amp);
+    query = amp == std::string_view::npos ? std::string_view() : query.substr(amp + 1);
+    const auto eq = item.find('=');
+    const std::string_view key = item.substr(0, eq);
+    const std::string_view value = eq == std::string_view::npos ? std::string_view() : item.substr(eq + 1);
+    if (key == "baud") {
+      const auto baud = number_in(value, kMinBaud, kMaxBaud);
+      if (!baud)
+        return unexpected(usage(port, fmt::format("baud \"{}\" is not a number from {} to {}", value, kMinBaud, kMaxBaud)));
+      p.baud = static_cast<unsigned>(*baud);
+    } else {
+      return unexpected(usage(port, fmt::format("unknown option \"{}\" (rfc2217:// knows baud=N)", key)));
+    }
+  }
+  return p;
+}
+
+rfc2217::ComPortSettings com_port_settings(const ParsedPort& port, const SerialSettings& serial) {
+  rfc2217::ComPortSettings s;
+  s.baud = port.baud.value_or(serial.baud);
+  s.data_bits = static_cast<std::uint8_t>(serial.data_bits);
+  s.parity = serial.parity == Parity::odd    ? rfc2217::Parity::odd
+             : serial.parity == Parity::even ? rfc2217::Parity::even
+                                             : rfc2217::Parity::none;
+  s.stop_bits = serial.stop_bits == 2 ? rfc2217::StopBits::two : rfc2217::StopBits::one;
+  return s;
 }
 }  // namespace
 
 Expected<ParsedPort, Error> parse_port(const std::string& port) {
   if (port.empty()) return unexpected(usage(port, "empty"));
-  if (port.rfind("tcp://", 0) == 0) {
-    const std::string rest = port.substr(6);
-    const auto colon = rest.rfind(':');
-    if (colon == std::string::npos || colon == 0 || colon + 1 == rest.size())
-      return unexpected(usage(port, "a TCP port needs HOST:PORT"));
-    std::string host = rest.substr(0, colon);
-    if (host.size() > 2 && host.front() == '[' && host.back() == ']') host = host.substr(1, host.size() - 2);
-    const std::string service = rest.substr(colon + 1);
-    if (service.find_first_not_of("0123456789") != std::string::npos)
-      return unexpected(usage(port, fmt::format("\"{}\" is not a port number", service)));
-    return ParsedPort{PortKind::tcp, host, service, {}};
-  }
+  if (port.rfind("tcp://", 0) == 0) return parse_network(port, std::string_view(port).substr(6), PortKind::tcp);
+  if (port.rfind("rfc2217://", 0) == 0) return parse_network(port, std::string_view(port).substr(10), PortKind::rfc2217);
   if (port == "emulator" || port.rfind("emulator:", 0) == 0) {
-    ParsedPort p{PortKind::emulator, {}, {}, {}};
+    ParsedPort p{PortKind::emulator, {}, {}, {}, {}};
     if (port.size() > 9) {
       std::istringstream words(port.substr(9));
       for (std::string w; words >> w;) p.emulator_args.push_back(w);
@@ -42,11 +106,11 @@ Expected<ParsedPort, Error> parse_port(const std::string& port) {
   }
   if (port.rfind("pty:", 0) == 0) {
     if (port.size() == 4) return unexpected(usage(port, "pty: needs a path"));
-    return ParsedPort{PortKind::tty, port.substr(4), {}, {}};
+    return ParsedPort{PortKind::tty, port.substr(4), {}, {}, {}};
   }
   if (port.front() == '/' || port.rfind("COM", 0) == 0) {
     // libserialport cannot open ptys and other ttys without a sysfs entry: use the tty path.
-    return ParsedPort{serial_port_known(port) ? PortKind::serial : PortKind::tty, port, {}, {}};
+    return ParsedPort{serial_port_known(port) ? PortKind::serial : PortKind::tty, port, {}, {}, {}};
   }
   return unexpected(usage(port, "unknown port form"));
 }
@@ -56,6 +120,9 @@ std::unique_ptr<Transport> make_transport(const ParsedPort& port, const PortOpti
     case PortKind::serial: return std::make_unique<SerialTransport>(port.path, options.serial);
     case PortKind::tty: return std::make_unique<TtyTransport>(port.path, TtySettings{options.serial.baud});
     case PortKind::tcp: return std::make_unique<TcpTransport>(port.path, port.tcp_port, options.connect_timeout_ms);
+    case PortKind::rfc2217:
+      return std::make_unique<Rfc2217Transport>(port.path, port.tcp_port, com_port_settings(port, options.serial),
+                                                options.connect_timeout_ms);
     case PortKind::emulator: {
       EmulatorOptions eo;
       eo.executable = options.emulator_path;

@@ -1,16 +1,21 @@
 #include "drivers/serial_transport.hpp"
 
 #include <libserialport.h>
+#include <sys/ioctl.h>
 
 #include <cerrno>
 
 #include <fmt/format.h>
+
+#include "drivers/port_lock.hpp"
 
 namespace drivers {
 
 struct SerialTransport::Impl {
   sp_port* port = nullptr;
   sp_event_set* rx_events = nullptr;
+  PortLock lock;  // one rig process per port (port_lock.hpp)
+  int exclusive_fd = -1;  // the descriptor we set TIOCEXCL on (cleared again before sp_close)
 };
 
 namespace {
@@ -61,6 +66,9 @@ SerialTransport::~SerialTransport() { close(); }
 
 OpenResult SerialTransport::open() {
   if (is_open()) return {};
+  // The lock comes before sp_open: opening the port can already disturb a board in use (DTR).
+  auto lock = PortLock::acquire(device_lock_key(name_), name_);
+  if (!lock) return unexpected(lock.error());
   sp_port* port = nullptr;
   if (sp_get_port_by_name(name_.c_str(), &port) != SP_OK) {
     return unexpected(make_error(ErrorKind::not_found,
@@ -74,13 +82,18 @@ OpenResult SerialTransport::open() {
     const std::string msg = sp_message("open", rc);
     sp_free_port(port);
     const ErrorKind kind = kind_of_open_failure(err);
-    const char* hint = kind == ErrorKind::busy         ? " (is another program using it?)"
+    const char* hint = kind == ErrorKind::busy         ? " (another program has it open exclusively: TIOCEXCL)"
                        : kind == ErrorKind::permission ? " (is the user in the dialout group?)"
                                                        : "";
     return unexpected(make_error(kind, fmt::format("cannot open serial port {}: {}{}", name_, msg, hint)));
   }
+  // Exclusive: any further open(2) of this tty fails with EBUSY (except for root), whatever
+  // program or user tries - the lock file only stops other rig processes of this user.
+  int fd = -1;
+  if (sp_get_port_handle(port, &fd) == SP_OK && fd >= 0 && ::ioctl(fd, TIOCEXCL) != 0) fd = -1;
   auto fail_config = [&](const char* what, sp_return rc) {
     const std::string msg = sp_message(what, rc);
+    if (fd >= 0) ::ioctl(fd, TIOCNXCL);
     sp_close(port);
     sp_free_port(port);
     return unexpected(make_error(ErrorKind::bad_config,
@@ -106,16 +119,21 @@ OpenResult SerialTransport::open() {
   sp_flush(port, SP_BUF_BOTH);  // bytes from before we opened are not ours
   impl_->port = port;
   impl_->rx_events = events;
+  impl_->exclusive_fd = fd;
+  impl_->lock = std::move(*lock);
   return {};
 }
 
 void SerialTransport::close() noexcept {
   if (!impl_ || !impl_->port) return;
   sp_free_event_set(impl_->rx_events);
+  if (impl_->exclusive_fd >= 0) ::ioctl(impl_->exclusive_fd, TIOCNXCL);
+  impl_->exclusive_fd = -1;
   sp_close(impl_->port);
   sp_free_port(impl_->port);
   impl_->port = nullptr;
   impl_->rx_events = nullptr;
+  impl_->lock.release();
 }
 
 bool SerialTransport::is_open() const noexcept { return impl_ && impl_->port; }

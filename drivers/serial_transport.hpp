@@ -3,7 +3,11 @@
 // sysfs entry; sp_open issues ioctls ptys refuse): use TtyTransport for those
 // (open_transport() picks it automatically).
 //
-// Ownership: owns the sp_port from open() until close().
+// Exclusive use: the port lock (port_lock.hpp, key: the resolved device path) is taken before
+// sp_open, and TIOCEXCL is set on the descriptor (cleared before sp_close): a second rig process
+// gets ErrorKind::busy with the holder's PID, any other program EBUSY.
+//
+// Ownership: owns the sp_port and the lock from open() until close().
 // Blocking: open() does not block; write() blocks in sp_blocking_write for at most its timeout;
 //   read() waits in sp_wait for at most its timeout and then reads what is there without blocking.
 // Threading: one reader + one writer thread (libserialport keeps no per-call shared state

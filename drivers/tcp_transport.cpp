@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 
 #include "drivers/detail/fd_io.hpp"
+#include "drivers/port_lock.hpp"
 
 namespace drivers {
 
@@ -15,6 +16,7 @@ using asio::ip::tcp;
 struct TcpTransport::Impl {
   asio::io_context io;
   tcp::socket socket{io};
+  PortLock lock;  // one rig process per exported port (port_lock.hpp)
   int fd() { return socket.is_open() ? socket.native_handle() : -1; }
 };
 
@@ -26,6 +28,9 @@ TcpTransport::~TcpTransport() { close(); }
 
 OpenResult TcpTransport::open() {
   if (is_open()) return {};
+  // Locked before connecting: a second connection can disturb the first (ser2net's kickolduser).
+  auto lock = PortLock::acquire(network_lock_key(host_, port_), fmt::format("{}:{}", host_, port_));
+  if (!lock) return unexpected(lock.error());
   auto& io = impl_->io;
   io.restart();
   boost::system::error_code result = asio::error::would_block;
@@ -65,6 +70,7 @@ OpenResult TcpTransport::open() {
     impl_->socket.close(ec);
     return unexpected(make_error(ErrorKind::io, fmt::format("tcp://{}:{}: cannot set non-blocking", host_, port_)));
   }
+  impl_->lock = std::move(*lock);
   return {};
 }
 
@@ -73,6 +79,7 @@ void TcpTransport::close() noexcept {
   boost::system::error_code ec;
   impl_->socket.shutdown(tcp::socket::shutdown_both, ec);
   impl_->socket.close(ec);
+  impl_->lock.release();
 }
 
 bool TcpTransport::is_open() const noexcept { return impl_ && impl_->socket.is_open(); }

@@ -1,7 +1,8 @@
 // TcpTransport: a Boost.Asio TCP client for tcp://HOST:PORT - the emulator's --tcp listener or
 // a raw-TCP serial server (ser2net-style). Bytes pass unchanged (no telnet/RFC 2217 options).
 //
-// Ownership: owns the socket from open() until close().
+// Ownership: owns the socket and the port lock (port_lock.hpp, key HOST:PORT) from open() until
+//   close(); a second rig process on the same HOST:PORT gets ErrorKind::busy before it connects.
 // Blocking: open() resolves and connects within connect_timeout_ms; read()/write() wait in
 //   poll(2) for at most their timeout. Threading: one reader + one writer thread.
 #pragma once

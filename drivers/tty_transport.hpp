@@ -3,6 +3,10 @@
 // libserialport 0.1.1 cannot open ptys on Linux (it needs a sysfs entry and issues ioctls ptys
 // refuse), hence this class.
 //
+// Exclusive use (open() by path only): the port lock (port_lock.hpp) is taken before the tty is
+// opened, and TIOCEXCL is set on it (cleared again in close()), so a second rig process gets
+// ErrorKind::busy with the holder's PID and any other program EBUSY.
+//
 // Ownership: owns the descriptor from open() (or the one adopted by from_fd()) until close().
 // Blocking: open() does not block (O_NONBLOCK); read()/write() wait in poll(2) for at most
 //   their timeout. Threading: one reader + one writer thread (see transport.hpp).
