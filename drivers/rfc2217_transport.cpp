@@ -131,10 +131,14 @@ OpenResult Rfc2217Transport::open() {
       codec_.decode(std::span(raw_).first(r.bytes), rx_);
       continue;
     }
-    if (r.status == IoStatus::closed)
-      return fail(ErrorKind::closed, fmt::format("the server closed the connection during the RFC 2217 negotiation ({}); "
-                                                 "ser2net does so when the port is in use or cannot be opened",
-                                                 r.message));
+    if (r.status == IoStatus::closed) {
+      // ser2net explains a refusal in plain text before hanging up: "Port already in use".
+      const bool in_use = printable(rx_).find("in use") != std::string::npos;
+      return fail(in_use ? ErrorKind::busy : ErrorKind::closed,
+                  fmt::format("the server closed the connection during the RFC 2217 negotiation ({}){}", r.message,
+                              in_use ? ": port busy, held by another client of the server"
+                                     : "; ser2net does so when the port is in use or its device cannot be opened"));
+    }
     if (r.status == IoStatus::error) return fail(ErrorKind::io, r.message);
     if (!heard)
       return fail(ErrorKind::timeout,
