@@ -61,6 +61,18 @@ std::string_view to_string(EventKind kind) noexcept {
   return "unknown";
 }
 
+PartialWrite account_partial_write(std::span<const std::uint8_t> data, bool binary, std::size_t wire_sent) noexcept {
+  PartialWrite p;
+  std::size_t wire_end = 0;
+  while (p.data_bytes < data.size() && wire_end < wire_sent)
+    wire_end += ClientCodec::encoded_size(data[p.data_bytes++], binary);
+  if (wire_end > wire_sent) {
+    p.owed_begin = wire_sent;
+    p.owed_end = wire_end;
+  }
+  return p;
+}
+
 ClientCodec::ClientCodec(ComPortSettings wanted, std::string signature)
     : wanted_(wanted), signature_(std::move(signature)) {}
 

@@ -126,6 +126,16 @@ struct Event {
 
 std::string_view to_string(EventKind kind) noexcept;
 
+// A write that put only `wire_sent` bytes of encode(data) on the wire: how many data bytes count
+// as written (those whose first wire byte went out), and which wire bytes of the last one are
+// still owed (the second 0xFF of an escape, the NUL after a CR): they must be sent before
+// anything else, or the stream would be corrupt.
+struct PartialWrite {
+  std::size_t data_bytes = 0;
+  std::size_t owed_begin = 0, owed_end = 0;  // [begin, end) in the encoded buffer; empty if none
+};
+PartialWrite account_partial_write(std::span<const std::uint8_t> data, bool binary, std::size_t wire_sent) noexcept;
+
 class ClientCodec {
  public:
   explicit ClientCodec(ComPortSettings wanted = {}, std::string signature = "rig");

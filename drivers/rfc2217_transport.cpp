@@ -205,10 +205,9 @@ IoResult Rfc2217Transport::write(std::span<const std::uint8_t> bytes, int timeou
   if (r.status == IoStatus::data) return IoResult::data(bytes.size());
   // Partly sent: count the board bytes whose first wire byte went out; the rest of a split
   // escape (the second 0xFF, the NUL after CR) goes first next time, so the stream stays valid.
-  std::size_t n = 0, wire_end = 0;
-  while (n < bytes.size() && wire_end < r.bytes) wire_end += rfc2217::ClientCodec::encoded_size(bytes[n++], binary);
-  if (wire_end > r.bytes) tail_.assign(wire.begin() + static_cast<std::ptrdiff_t>(r.bytes), wire.begin() + static_cast<std::ptrdiff_t>(wire_end));
-  if (r.status == IoStatus::timeout) return IoResult::timed_out(n);
+  const rfc2217::PartialWrite p = rfc2217::account_partial_write(bytes, binary, r.bytes);
+  tail_.assign(wire.begin() + static_cast<std::ptrdiff_t>(p.owed_begin), wire.begin() + static_cast<std::ptrdiff_t>(p.owed_end));
+  if (r.status == IoStatus::timeout) return IoResult::timed_out(p.data_bytes);
   return r;
 }
 

@@ -400,3 +400,26 @@ TEST(Rfc2217Codec, SettingsText) {
   EXPECT_EQ(to_string(ComPortSettings{}), "115200 8N1");
   EXPECT_EQ(to_string(ComPortSettings{9600, 7, Parity::odd, StopBits::one_and_a_half}), "9600 7O1.5");
 }
+
+TEST(Rfc2217Codec, APartialWriteOwesTheRestOfASplitEscape) {
+  const Bytes data = {0x41, 0xFF, 0x42, 0x0D, 0x43};
+  // binary: wire = 41 FF FF 42 0D 43
+  auto p = account_partial_write(data, true, 0);
+  EXPECT_EQ(p.data_bytes, 0u);
+  EXPECT_EQ(p.owed_begin, p.owed_end);
+  p = account_partial_write(data, true, 2);  // 41 FF | FF ...: the 0xFF counts as written, its twin is owed
+  EXPECT_EQ(p.data_bytes, 2u);
+  EXPECT_EQ(p.owed_begin, 2u);
+  EXPECT_EQ(p.owed_end, 3u);
+  p = account_partial_write(data, true, 3);  // the whole escape went out
+  EXPECT_EQ(p.data_bytes, 2u);
+  EXPECT_EQ(p.owed_begin, p.owed_end);
+  p = account_partial_write(data, true, 6);
+  EXPECT_EQ(p.data_bytes, 5u);
+  EXPECT_EQ(p.owed_begin, p.owed_end);
+  // NVT: wire = 41 FF FF 42 0D 00 43; cut after the CR: its NUL is owed
+  p = account_partial_write(data, false, 5);
+  EXPECT_EQ(p.data_bytes, 4u);
+  EXPECT_EQ(p.owed_begin, 5u);
+  EXPECT_EQ(p.owed_end, 6u);
+}
