@@ -11,6 +11,7 @@ PACKAGES=(
   libtomlplusplus-dev libcli11-dev nlohmann-json3-dev libfmt-dev libspdlog-dev
   clang libclang-rt-14-dev
   chromium poppler-utils
+  ser2net labgrid python3-pytest python3-yaml util-linux
 )
 
 missing=()

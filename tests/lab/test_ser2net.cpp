@@ -22,12 +22,8 @@
 #include "drivers/open_transport.hpp"
 #include "drivers/port_lock.hpp"
 #include "drivers/rfc2217_transport.hpp"
+#include "../drivers/support.hpp"
 #include "lab_fixture.hpp"
-
-extern "C" {
-#include "c3x_float.h"
-#include "wire.h"
-}
 
 namespace fs = std::filesystem;
 using namespace drivers;
@@ -82,36 +78,9 @@ lab_test::ExportOptions export_options(const fs::path& dir, Protocol p) {
   return o;
 }
 
-// The paper filter, reproducible input: what a LinkSession streams in the drivers-level tests.
-wire_configure paper_config() {
-  wire_configure c{};
-  c.form = WIRE_FORM_PAPER;
-  c.p = 2;
-  c.q = 1;
-  c.phi_word[0] = c3x_from_double(1.023);
-  c.phi_word[1] = c3x_from_double(-0.042);
-  c.theta_word[0] = c3x_from_double(-0.997);
-  c.q_word = c3x_from_double(1e-7);
-  c.r_word = c3x_from_double(1e-6);
-  c.p0_word = c3x_from_double(1.0);
-  c.bias_word = c3x_from_double(2.4899);
-  c.trend1_word = c3x_from_double(0.0);
-  c.trend2_word = c3x_from_double(0.0);
-  c.dt_word = c3x_from_double(0.01);
-  return c;
-}
-
-std::vector<std::uint32_t> input_words(std::size_t n) {
-  std::vector<std::uint32_t> w(n);
-  std::uint64_t x = 88172645463325252ull;  // xorshift: reproducible, no <random> distribution differences
-  for (auto& v : w) {
-    x ^= x << 13;
-    x ^= x >> 7;
-    x ^= x << 17;
-    v = c3x_from_double(2.4899 + (static_cast<double>(x % 20001) - 10000.0) * 1e-7);
-  }
-  return w;
-}
+// The paper filter and reproducible gyro-like input (the drivers tests' own helpers).
+wire_configure paper_config() { return drivers_test::paper_config(); }
+std::vector<std::uint32_t> input_words(std::size_t n) { return drivers_test::drift_words(n, 2007); }
 
 // LinkSession::stream()'s result is changing with the link rewrite (a StreamResult with ok/error,
 // or an Expected<LinkStats, Error>): this accepts either, so this test does not pin that API.
