@@ -289,76 +289,77 @@ void ClientCodec::subnegotiation(std::vector<Event>* events) {
 }
 
 void ClientCodec::decode(std::span<const std::uint8_t> in, std::vector<std::uint8_t>& data, std::vector<Event>* events) {
-  for (std::size_t i = 0; i < in.size(); ++i) {
-    const std::uint8_t b = in[i];
-    switch (state_) {
-      case State::data_cr:
+  for (const std::uint8_t b : in) step(b, data, events);
+}
+
+void ClientCodec::step(std::uint8_t b, std::vector<std::uint8_t>& data, std::vector<Event>* events) {
+  switch (state_) {
+    case State::data_cr:
+      state_ = State::data;
+      if (b == NUL) break;  // NVT: CR NUL is a bare CR
+      [[fallthrough]];
+    case State::data:
+      if (b == IAC) {
+        state_ = State::iac;
+      } else {
+        data.push_back(b);
+        if (b == CR && !binary_in()) state_ = State::data_cr;
+      }
+      break;
+    case State::iac:
+      if (b == IAC) {  // an escaped 0xFF data byte
+        data.push_back(IAC);
+        ++server_.iac_bytes_in;
         state_ = State::data;
-        if (b == NUL) break;  // NVT: CR NUL is a bare CR
-        [[fallthrough]];
-      case State::data:
-        if (b == IAC) {
-          state_ = State::iac;
-        } else {
-          data.push_back(b);
-          if (b == CR && !binary_in()) state_ = State::data_cr;
-        }
         break;
-      case State::iac:
-        if (b == IAC) {  // an escaped 0xFF data byte
-          data.push_back(IAC);
-          ++server_.iac_bytes_in;
-          state_ = State::data;
-          break;
-        }
-        heard_telnet_ = true;
-        if (b == WILL || b == WONT || b == DO || b == DONT) {
-          verb_ = b;
-          state_ = State::option;
-        } else if (b == SB) {
-          sb_.clear();
-          sb_overflow_ = false;
-          state_ = State::sb;
-        } else {  // NOP, DM, GA, BRK, AYT... and a stray SE: nothing for a byte pipe to do
-          ++server_.telnet_commands;
-          emit(events, {EventKind::telnet_command, b, 0, {}});
-          state_ = State::data;
-        }
-        break;
-      case State::option:
+      }
+      heard_telnet_ = true;
+      if (b == WILL || b == WONT || b == DO || b == DONT) {
+        verb_ = b;
+        state_ = State::option;
+      } else if (b == SB) {
+        sb_.clear();
+        sb_overflow_ = false;
+        state_ = State::sb;
+      } else {  // NOP, DM, GA, BRK, AYT... and a stray SE: nothing for a byte pipe to do
+        ++server_.telnet_commands;
+        emit(events, {EventKind::telnet_command, b, 0, {}});
         state_ = State::data;
-        negotiate(verb_, b, events);
-        break;
-      case State::sb:
-        if (b == IAC) {
-          state_ = State::sb_iac;
-        } else if (sb_.size() < kMaxSubnegotiation) {
-          sb_.push_back(b);
-        } else {
-          sb_overflow_ = true;
-        }
-        break;
-      case State::sb_iac:
-        if (b == IAC) {
-          if (sb_.size() < kMaxSubnegotiation) sb_.push_back(IAC);
-          else sb_overflow_ = true;
-          state_ = State::sb;
-        } else if (b == SE) {
-          state_ = State::data;
-          subnegotiation(events);
-        } else {
-          // IAC <command> inside a subnegotiation (RFC 855 forbids it): drop the unfinished
-          // subnegotiation and take the command as a command.
-          ++server_.ignored_subnegotiations;
-          emit(events, {EventKind::subnegotiation_ignored, sb_.empty() ? std::uint8_t{0} : sb_[0], 0,
-                        "interrupted by a telnet command"});
-          sb_.clear();
-          sb_overflow_ = false;
-          state_ = State::iac;
-          --i;  // reprocess b in the IAC state
-        }
-        break;
-    }
+      }
+      break;
+    case State::option:
+      state_ = State::data;
+      negotiate(verb_, b, events);
+      break;
+    case State::sb:
+      if (b == IAC) {
+        state_ = State::sb_iac;
+      } else if (sb_.size() < kMaxSubnegotiation) {
+        sb_.push_back(b);
+      } else {
+        sb_overflow_ = true;
+      }
+      break;
+    case State::sb_iac:
+      if (b == IAC) {
+        if (sb_.size() < kMaxSubnegotiation) sb_.push_back(IAC);
+        else sb_overflow_ = true;
+        state_ = State::sb;
+      } else if (b == SE) {
+        state_ = State::data;
+        subnegotiation(events);
+      } else {
+        // IAC <command> inside a subnegotiation (RFC 855 forbids it): drop the unfinished
+        // subnegotiation and take the command as a command.
+        ++server_.ignored_subnegotiations;
+        emit(events, {EventKind::subnegotiation_ignored, sb_.empty() ? std::uint8_t{0} : sb_[0], 0,
+                      "interrupted by a telnet command"});
+        sb_.clear();
+        sb_overflow_ = false;
+        state_ = State::iac;
+        step(b, data, events);  // once: the IAC state never comes back here
+      }
+      break;
   }
 }
 

@@ -179,6 +179,7 @@ class ClientCodec {
   static bool we_want_remote(std::uint8_t option) noexcept;  // options we ask the server to DO
   void send_command(std::uint8_t verb, std::uint8_t option);
   void send_subnegotiation(Command cmd, std::span<const std::uint8_t> payload);
+  void step(std::uint8_t b, std::vector<std::uint8_t>& data, std::vector<Event>* events);
   void negotiate(std::uint8_t verb, std::uint8_t option, std::vector<Event>* events);
   void subnegotiation(std::vector<Event>* events);
   void com_port_command(std::uint8_t cmd, std::span<const std::uint8_t> payload, std::vector<Event>* events);
