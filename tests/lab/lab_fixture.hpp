@@ -182,8 +182,14 @@ inline std::string find_ser2net() {
   return {};
 }
 
-// TCP ports a process listens on, from /proc/PID/fd (socket inodes) and /proc/PID/net/tcp{,6}.
-inline std::vector<int> listening_ports(pid_t pid) {
+struct Listening {
+  std::string address;  // as /proc/net/tcp writes it: 0100007F is 127.0.0.1
+  int port = 0;
+  bool loopback() const { return address == "0100007F" || address == "00000000000000000000000001000000"; }
+};
+
+// TCP sockets a process listens on, from /proc/PID/fd (socket inodes) and /proc/PID/net/tcp{,6}.
+inline std::vector<Listening> listening_ports(pid_t pid) {
   std::set<std::string> inodes;
   const std::string fd_dir = "/proc/" + std::to_string(pid) + "/fd";
   if (DIR* d = ::opendir(fd_dir.c_str())) {
@@ -195,7 +201,7 @@ inline std::vector<int> listening_ports(pid_t pid) {
     }
     ::closedir(d);
   }
-  std::vector<int> ports;
+  std::vector<Listening> ports;
   for (const char* table : {"/net/tcp", "/net/tcp6"}) {
     std::ifstream f("/proc/" + std::to_string(pid) + table);
     std::string line;
@@ -204,7 +210,8 @@ inline std::vector<int> listening_ports(pid_t pid) {
       std::istringstream in(line);
       std::string sl, local, remote, st, queues, timer, retr, uid, timeout, inode;
       in >> sl >> local >> remote >> st >> queues >> timer >> retr >> uid >> timeout >> inode;
-      if (st == "0A" && inodes.count(inode)) ports.push_back(std::stoi(local.substr(local.find(':') + 1), nullptr, 16));
+      if (st == "0A" && inodes.count(inode))
+        ports.push_back({local.substr(0, local.find(':')), std::stoi(local.substr(local.find(':') + 1), nullptr, 16)});
     }
   }
   return ports;
@@ -335,7 +342,10 @@ class Ser2netExport {
     const auto deadline = Clock::now() + std::chrono::milliseconds(opt_.start_timeout_ms);
     for (;;) {
       if (const auto ports = listening_ports(ser2net_->pid()); !ports.empty()) {
-        port_ = ports.front();
+        for (const auto& l : ports)
+          if (!l.loopback())
+            throw std::runtime_error("ser2net listens beyond loopback (address " + l.address + "):\n" + slurp(config_));
+        port_ = ports.front().port;
         break;
       }
       if (!ser2net_->running())
