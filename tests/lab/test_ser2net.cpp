@@ -258,11 +258,13 @@ struct RigRun {
   std::string board_csv;
 };
 
-RigRun rig_run(const fs::path& dir, const std::string& scenario, const std::string& port_args) {
+fs::path shipped(const std::string& scenario) { return fs::path(RIG_SOURCE_DIR) / "scenarios" / scenario; }
+
+RigRun rig_run(const fs::path& dir, const fs::path& scenario, const std::string& port_args) {
   RigRun r;
   const fs::path db = dir / "results.sqlite";
-  const Cmd c = run(fmt::format("{} run {}/scenarios/{} --db {} --json --emulator {} {} 2>{}", rig(), RIG_SOURCE_DIR,
-                                scenario, db.string(), RIG_EMULATOR, port_args, (dir / "err.txt").string()));
+  const Cmd c = run(fmt::format("{} run {} --db {} --json --emulator {} {} 2>{}", rig(), scenario.string(), db.string(),
+                                RIG_EMULATOR, port_args, (dir / "err.txt").string()));
   r.code = c.code;
   r.err = lab_test::slurp(dir / "err.txt");
   try {
@@ -284,7 +286,7 @@ RigRun rig_run(const fs::path& dir, const std::string& scenario, const std::stri
 const std::string& direct_paper_board() {
   static const std::string csv = [] {
     const TempDir dir("direct-paper");
-    const RigRun r = rig_run(dir, "paper.toml", "");
+    const RigRun r = rig_run(dir, shipped("paper.toml"), "");
     if (r.code != 0 || r.board_csv.empty()) throw std::runtime_error("direct paper run failed: " + r.err);
     return r.board_csv;
   }();
@@ -298,7 +300,7 @@ std::size_t lines(const std::string& s) { return static_cast<std::size_t>(std::c
 TEST(Ser2netRig, PaperThroughARawExportIsBitIdenticalToTheDirectRun) {
   const TempDir dir("rig-raw");
   lab_test::Ser2netExport exp(export_options(dir, Protocol::raw));
-  const RigRun r = rig_run(dir, "paper.toml", "--port " + exp.url());
+  const RigRun r = rig_run(dir, shipped("paper.toml"), "--port " + exp.url());
   ASSERT_EQ(r.code, 0) << r.err << "\n" << exp.ser2net_log();
   EXPECT_EQ(r.run["status"], "passed");
   EXPECT_EQ(r.run["port"], exp.url()) << r.run.dump();
@@ -309,7 +311,7 @@ TEST(Ser2netRig, PaperThroughARawExportIsBitIdenticalToTheDirectRun) {
 TEST(Ser2netRig, PaperThroughAnRfc2217ExportIsBitIdenticalToTheDirectRun) {
   const TempDir dir("rig-rfc2217");
   lab_test::Ser2netExport exp(export_options(dir, Protocol::rfc2217));
-  const RigRun r = rig_run(dir, "paper.toml", "--port '" + exp.url() + "'");
+  const RigRun r = rig_run(dir, shipped("paper.toml"), "--port '" + exp.url() + "'");
   ASSERT_EQ(r.code, 0) << r.err << "\n" << exp.ser2net_log();
   EXPECT_EQ(r.run["status"], "passed");
   EXPECT_EQ(lines(r.board_csv), 100001u);
@@ -319,9 +321,23 @@ TEST(Ser2netRig, PaperThroughAnRfc2217ExportIsBitIdenticalToTheDirectRun) {
 TEST(Ser2netRig, LinkFaultScenarioPassesThroughAnRfc2217Export) {
   const TempDir dir("rig-link-faults");
   lab_test::Ser2netExport exp(export_options(dir, Protocol::rfc2217));
-  const RigRun r = rig_run(dir, "link-faults.toml", "--port '" + exp.url() + "'");
+  // scenarios/link-faults.toml as shipped, plus one line: an overall deadline. Its run takes
+  // ~50-60 s on a loaded 2-core machine (the session's retransmissions, not the network: the
+  // direct pty at this pacing takes as long, docs/performance.md), and the runner's default
+  // deadline for 1e5 samples at an unknown line rate is 65 s - too close under a sanitizer.
+  const std::string shipped_text = lab_test::slurp(shipped("link-faults.toml"));
+  const auto link = shipped_text.find("\n[link]\n");
+  ASSERT_NE(link, std::string::npos);
+  std::string text = shipped_text;
+  text.insert(link + 8, "run_timeout_s = 300\n");
+  ASSERT_EQ(text.size(), shipped_text.size() + 20);
+  const fs::path scenario = dir / "link-faults.toml";
+  std::ofstream(scenario) << text;
+  const RigRun r = rig_run(dir, scenario, "--port '" + exp.url() + "'");
   ASSERT_EQ(r.code, 0) << r.err << "\n" << exp.ser2net_log();
   EXPECT_EQ(r.run["status"], "passed");
+  EXPECT_EQ(r.run["scenario"], "link-faults");
+  EXPECT_GT(r.run["link_stats"]["crc_errors"].get<double>(), 0) << "the faults were not injected";
   // Its source and filter are paper's: the repaired capture is paper's, bit for bit.
   EXPECT_TRUE(r.board_csv == direct_paper_board()) << "the repaired capture differs from the clean direct run";
 }
