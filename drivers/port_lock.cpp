@@ -30,7 +30,8 @@ using detail::errno_text;
 Expected<std::string, Error> private_dir(const std::string& dir) {
   if (::mkdir(dir.c_str(), 0700) != 0 && errno != EEXIST)
     return unexpected(make_error(errno == EACCES ? ErrorKind::permission : ErrorKind::io,
-                                 fmt::format("cannot create the lock folder {}: {}", dir, errno_text(errno))));
+                                 fmt::format("cannot create the lock folder {}: {} (RIG_LOCK_DIR chooses another)", dir,
+                                             errno_text(errno))));
   struct stat st {};
   if (::lstat(dir.c_str(), &st) != 0)
     return unexpected(make_error(ErrorKind::io, fmt::format("lock folder {}: {}", dir, errno_text(errno))));
