@@ -4,6 +4,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -11,6 +12,7 @@
 #include <ctime>
 #include <filesystem>
 #include <limits>
+#include <regex>
 #include <thread>
 
 #include <fmt/format.h>
@@ -27,7 +29,11 @@ namespace {
 struct Migration {
   const char* description;
   const char* sql;
+  // Data conversion SQL cannot express, run after `sql` inside the same transaction.
+  void (*convert)(sqlite3* db, const std::string& path) = nullptr;
 };
+
+void recover_schema2_failures(sqlite3* db, const std::string& path);
 
 const Migration kMigrations[] = {
     {"core tables: boards, scenarios, runs, metrics, streams",
@@ -99,6 +105,55 @@ CREATE INDEX runs_started_at ON runs(started_at);
 CREATE INDEX runs_status ON runs(status);
 CREATE INDEX runs_scenario ON runs(scenario_id);
 )sql"},
+    {"criteria as rows of their own (metric, comparison, limits, value, unit, verdict); metrics keep "
+     "measurements only; runs get the signal unit, the held-out split and the failing phase",
+     R"sql(
+CREATE TABLE criteria (
+  id          INTEGER PRIMARY KEY,
+  run_id      INTEGER NOT NULL REFERENCES runs(id) ON DELETE CASCADE,
+  metric      TEXT NOT NULL,
+  grp         TEXT NOT NULL DEFAULT '',
+  comparison  TEXT NOT NULL,
+  limit_lo    REAL,
+  limit_hi    REAL,
+  value       REAL,
+  unit        TEXT NOT NULL DEFAULT '',
+  pass        INTEGER NOT NULL CHECK (pass IN (0, 1)),
+  marginal    INTEGER NOT NULL DEFAULT 0 CHECK (marginal IN (0, 1)),
+  keys        TEXT NOT NULL DEFAULT '',
+  origin      TEXT NOT NULL DEFAULT 'run' CHECK (origin IN ('run', 'schema-2', 'schema-2-reason')),
+  CHECK (marginal = 0 OR pass = 1),
+  CHECK (origin <> 'run' OR comparison IN ('>=', '<=', 'within', '==')),
+  CHECK (comparison NOT IN ('>=', '>', 'within', '==') OR limit_lo IS NOT NULL),
+  CHECK (comparison NOT IN ('<=', '<', 'within', '==') OR limit_hi IS NOT NULL));
+CREATE INDEX criteria_run ON criteria(run_id);
+INSERT INTO criteria (run_id, metric, comparison, limit_lo, limit_hi, value, unit, pass, origin)
+  SELECT run_id, name, comparison,
+         CASE WHEN comparison IN ('>=', '>', '==') THEN limit_value END,
+         CASE WHEN comparison IN ('<=', '<', '==') THEN limit_value END,
+         value, unit, pass, 'schema-2'
+  FROM metrics WHERE pass IS NOT NULL ORDER BY id;
+CREATE TABLE metrics_v3 (
+  id      INTEGER PRIMARY KEY,
+  run_id  INTEGER NOT NULL REFERENCES runs(id) ON DELETE CASCADE,
+  name    TEXT NOT NULL,
+  value   REAL,
+  unit    TEXT NOT NULL DEFAULT '',
+  grp     TEXT NOT NULL DEFAULT '',
+  detail  TEXT,
+  UNIQUE (run_id, name));
+INSERT INTO metrics_v3 (id, run_id, name, value, unit, detail)
+  SELECT id, run_id, name, value, unit, detail FROM metrics ORDER BY id;
+DROP TABLE metrics;
+ALTER TABLE metrics_v3 RENAME TO metrics;
+ALTER TABLE runs ADD COLUMN recorded_schema INTEGER NOT NULL DEFAULT 3;
+UPDATE runs SET recorded_schema = 2;
+ALTER TABLE runs ADD COLUMN signal_unit TEXT NOT NULL DEFAULT '';
+ALTER TABLE runs ADD COLUMN segments TEXT;
+ALTER TABLE runs ADD COLUMN failed_phase TEXT;
+ALTER TABLE runs ADD COLUMN error_kind TEXT;
+)sql",
+     recover_schema2_failures},
 };
 constexpr int kLatestVersion = static_cast<int>(sizeof kMigrations / sizeof kMigrations[0]);
 
@@ -316,15 +371,93 @@ void check_run_running(sqlite3* db, const std::string& path, std::int64_t run_id
 
 void insert_metric(sqlite3* db, const std::string& path, std::int64_t run_id, const Metric& m) {
   Stmt st(db, path,
-          "INSERT INTO metrics (run_id, name, value, unit, limit_text, limit_value, comparison, pass, detail) "
-          "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT (run_id, name) DO UPDATE SET value = excluded.value, "
-          "unit = excluded.unit, limit_text = excluded.limit_text, limit_value = excluded.limit_value, "
-          "comparison = excluded.comparison, pass = excluded.pass, detail = excluded.detail");
-  st.bind(1, run_id).bind(2, m.name).bind(3, m.value).bind(4, m.unit).bind(5, m.limit_text).bind(6, m.limit_value);
-  st.bind(7, m.comparison);
-  if (m.pass) st.bind(8, static_cast<std::int64_t>(*m.pass ? 1 : 0)); else st.bind_null(8);
-  if (m.detail.is_null()) st.bind_null(9); else st.bind(9, m.detail.dump());
+          "INSERT INTO metrics (run_id, name, value, unit, grp, detail) VALUES (?, ?, ?, ?, ?, ?) "
+          "ON CONFLICT (run_id, name) DO UPDATE SET value = excluded.value, unit = excluded.unit, "
+          "grp = excluded.grp, detail = excluded.detail");
+  st.bind(1, run_id).bind(2, m.name).bind(3, m.value).bind(4, m.unit).bind(5, m.group);
+  if (m.detail.is_null()) st.bind_null(6); else st.bind(6, m.detail.dump());
   st.run();
+}
+
+void insert_criterion(sqlite3* db, const std::string& path, std::int64_t run_id, const CriterionRecord& c) {
+  static const char* const kComparisons[] = {">=", "<=", "within", "=="};
+  if (std::find(std::begin(kComparisons), std::end(kComparisons), c.comparison) == std::end(kComparisons))
+    throw std::invalid_argument(fmt::format("criterion {}: comparison '{}' is not >=, <=, within or ==", c.metric,
+                                            c.comparison));
+  if (c.marginal && !c.pass) throw std::invalid_argument(fmt::format("criterion {}: marginal but failed", c.metric));
+  Stmt st(db, path,
+          "INSERT INTO criteria (run_id, metric, grp, comparison, limit_lo, limit_hi, value, unit, pass, marginal, "
+          "keys, origin) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+  st.bind(1, run_id).bind(2, c.metric).bind(3, c.group).bind(4, c.comparison).bind(5, c.lower).bind(6, c.upper);
+  st.bind(7, c.value).bind(8, c.unit).bind(9, static_cast<std::int64_t>(c.pass ? 1 : 0));
+  st.bind(10, static_cast<std::int64_t>(c.marginal ? 1 : 0)).bind(11, c.keys).bind(12, c.origin);
+  st.run();
+}
+
+// Schema 2 kept one metrics row per name, so of a metric limited twice only the last limit
+// survived, and a failing limit could be overwritten by a passing one. Its runner wrote every
+// failure into the run's reason ("NAME = VALUE, limit CMP LIMIT" or "NAME was not measured (limit
+// CMP LIMIT)", joined by "; "), so a failure with no failing row is recovered from there.
+void recover_schema2_failures(sqlite3* db, const std::string& path) {
+  struct Failure {
+    std::int64_t run;
+    std::string metric, comparison, limit;
+    std::optional<double> value;
+  };
+  static const std::regex kMeasured(R"(^([A-Za-z0-9_]+) = (\S+), limit (>=|<=|<|>) (\S+)$)");
+  static const std::regex kNotMeasured(R"(^([A-Za-z0-9_]+) was not measured \(limit (>=|<=|<|>) (\S+)\)$)");
+  std::vector<Failure> failures;
+  {
+    Stmt st(db, path, "SELECT id, reason FROM runs WHERE status = 'failed' AND recorded_schema = 2");
+    while (st.step()) {
+      const std::int64_t run = st.i64(0);
+      const std::string reason = st.text(1);
+      std::size_t from = 0;
+      while (from <= reason.size()) {
+        std::size_t to = reason.find("; ", from);
+        if (to == std::string::npos) to = reason.size();
+        const std::string part = reason.substr(from, to - from);
+        std::smatch m;
+        if (std::regex_match(part, m, kMeasured)) {
+          char* end = nullptr;
+          const double v = std::strtod(m[2].str().c_str(), &end);
+          failures.push_back({run, m[1], m[3], m[4], std::optional<double>(v)});
+        } else if (std::regex_match(part, m, kNotMeasured)) {
+          failures.push_back({run, m[1], m[2], m[3], std::nullopt});
+        }
+        from = to + 2;
+      }
+    }
+  }
+  for (const auto& f : failures) {
+    char* end = nullptr;
+    const double limit = std::strtod(f.limit.c_str(), &end);
+    if (end == f.limit.c_str() || *end != '\0') continue;
+    bool stored = false;
+    {
+      Stmt st(db, path, "SELECT limit_lo, limit_hi FROM criteria WHERE run_id = ? AND metric = ? AND comparison = ? AND pass = 0");
+      st.bind(1, f.run).bind(2, f.metric).bind(3, f.comparison);
+      while (st.step()) {
+        const double stored_limit = st.is_null(0) ? st.real(1) : st.real(0);
+        if (fmt::format("{:g}", stored_limit) == f.limit) stored = true;
+      }
+    }
+    if (stored) continue;
+    std::string unit;
+    {
+      Stmt st(db, path, "SELECT unit FROM metrics WHERE run_id = ? AND name = ?");
+      st.bind(1, f.run).bind(2, f.metric);
+      if (st.step()) unit = st.text(0);
+    }
+    const bool lower = f.comparison == ">=" || f.comparison == ">";
+    Stmt ins(db, path,
+             "INSERT INTO criteria (run_id, metric, comparison, limit_lo, limit_hi, value, unit, pass, origin) "
+             "VALUES (?, ?, ?, ?, ?, ?, ?, 0, 'schema-2-reason')");
+    ins.bind(1, f.run).bind(2, f.metric).bind(3, f.comparison);
+    if (lower) ins.bind(4, limit).bind_null(5); else ins.bind_null(4).bind(5, limit);
+    ins.bind(6, f.value.value_or(std::numeric_limits<double>::quiet_NaN())).bind(7, unit);
+    ins.run();
+  }
 }
 
 void insert_stream(sqlite3* db, const std::string& path, std::int64_t run_id, const Stream& s) {
@@ -333,7 +466,10 @@ void insert_stream(sqlite3* db, const std::string& path, std::int64_t run_id, co
   const auto payload = encode_payload(s);
   uLongf packed_len = compressBound(static_cast<uLong>(payload.size()));
   std::vector<unsigned char> packed(packed_len);
-  const int zrc = compress2(packed.data(), &packed_len, payload.data(), static_cast<uLong>(payload.size()), 6);
+  // Level 1: sample words are nearly incompressible noise in their low bits, so level 6 spent
+  // ~5x the time (270 ms of a 1e5-sample run) for 4 % less space (docs/performance.md).
+  const int zrc = compress2(packed.data(), &packed_len, payload.data(), static_cast<uLong>(payload.size()),
+                            kStreamCompressionLevel);
   if (zrc != Z_OK) throw DbError(fmt::format("results database {}: zlib compress failed ({})", path, zrc));
   packed.resize(packed_len);
   Stmt st(db, path,
@@ -351,7 +487,8 @@ void insert_stream(sqlite3* db, const std::string& path, std::int64_t run_id, co
 const char* kRunSelect =
     "SELECT r.id, COALESCE(s.name, ''), COALESCE(s.sha256, ''), r.status, r.reason, r.started_at, "
     "COALESCE(r.ended_at, ''), r.host, r.operator, r.rig_version, r.port, r.writer_pid, r.sample_count, r.seed, "
-    "b.board_id, b.fw_version, b.float_format, r.link_stats "
+    "b.board_id, b.fw_version, b.float_format, r.link_stats, r.signal_unit, r.segments, "
+    "COALESCE(r.failed_phase, ''), COALESCE(r.error_kind, ''), r.recorded_schema "
     "FROM runs r LEFT JOIN scenarios s ON s.id = r.scenario_id LEFT JOIN boards b ON b.id = r.board_id ";
 
 RunRecord read_run(Stmt& st) {
@@ -373,6 +510,11 @@ RunRecord read_run(Stmt& st) {
   if (!st.is_null(14))
     r.board = BoardInfo{static_cast<std::uint32_t>(st.i64(14)), static_cast<std::uint32_t>(st.i64(15)), st.text(16)};
   if (!st.is_null(17)) r.link_stats = nlohmann::json::parse(st.text(17), nullptr, false);
+  r.signal_unit = st.text(18);
+  if (!st.is_null(19)) r.segments = nlohmann::json::parse(st.text(19), nullptr, false);
+  r.failed_phase = st.text(20);
+  r.error_kind = st.text(21);
+  r.recorded_schema = static_cast<int>(st.i64(22));
   return r;
 }
 
@@ -425,6 +567,18 @@ double c3x_word_to_double(std::uint32_t word) noexcept {
   const double mantissa = (word >> 23) & 1u ? -2.0 + fraction : 1.0 + fraction;
   return std::ldexp(mantissa, exponent);
 }
+
+std::string format_limits(const std::string& comparison, std::optional<double> lower, std::optional<double> upper) {
+  auto num = [](std::optional<double> v) { return v ? fmt::format("{:g}", *v) : std::string("?"); };
+  if (comparison == "within") return fmt::format("within [{}, {}]", num(lower), num(upper));
+  if (comparison == ">=" || comparison == ">") return fmt::format("{} {}", comparison, num(lower));
+  if (comparison == "<=" || comparison == "<") return fmt::format("{} {}", comparison, num(upper));
+  if (comparison == "==") return fmt::format("== {}", num(lower ? lower : upper));
+  return comparison;
+}
+
+std::string CriterionRecord::limit_text() const { return format_limits(comparison, lower, upper); }
+std::string CriterionRecord::verdict() const { return !pass ? "fail" : marginal ? "marginal" : "pass"; }
 
 Stream Stream::from_doubles(StreamKind kind, double rate_hz, std::span<const double> v, StreamEncoding enc) {
   if (enc == StreamEncoding::kC3x32) throw std::invalid_argument("Stream::from_doubles: use from_c3x_words");
@@ -514,6 +668,7 @@ void ResultsDb::migrate(int target_version) {
   for (int v = current + 1; v <= target_version; ++v) {
     const Migration& m = kMigrations[v - 1];
     exec(db_, path_, m.sql, fmt::format("migration to version {} ({})", v, m.description));
+    if (m.convert) m.convert(db_, path_);
     Stmt st(db_, path_, "INSERT INTO schema_migrations (version, description, applied_at) VALUES (?, ?, ?)");
     st.bind(1, static_cast<std::int64_t>(v)).bind(2, std::string(m.description)).bind(3, utc_now_iso8601()).run();
     exec(db_, path_, fmt::format("PRAGMA user_version = {}", v));
@@ -580,29 +735,43 @@ void ResultsDb::add_stream(std::int64_t run_id, const Stream& stream) {
   txn.commit();
 }
 
-void ResultsDb::finish_run(std::int64_t run_id, RunStatus status, const std::string& reason,
-                           std::int64_t sample_count, std::span<const Metric> metrics,
-                           std::span<const Stream> streams, const nlohmann::json& link_stats) {
-  if (status == RunStatus::kRunning) throw std::invalid_argument("finish_run: final status cannot be 'running'");
+void ResultsDb::finish_run(std::int64_t run_id, const RunResult& result) {
+  if (result.status != RunStatus::kPassed && result.status != RunStatus::kFailed)
+    throw std::invalid_argument("finish_run: the final status is 'passed' or 'failed' (abort_run for 'aborted')");
+  const auto failing = std::count_if(result.criteria.begin(), result.criteria.end(),
+                                     [](const CriterionRecord& c) { return !c.pass; });
+  if (result.status == RunStatus::kPassed && (result.criteria.empty() || failing > 0))
+    throw std::invalid_argument(fmt::format("finish_run: run {} cannot pass with {} criteria, {} failing", run_id,
+                                            result.criteria.size(), failing));
+  if (result.status == RunStatus::kFailed && failing == 0)
+    throw std::invalid_argument(fmt::format("finish_run: run {} cannot fail with no failing criterion", run_id));
   WriteTxn txn(db_, path_);
   check_run_running(db_, path_, run_id);
-  for (const auto& m : metrics) insert_metric(db_, path_, run_id, m);
-  for (const auto& s : streams) insert_stream(db_, path_, run_id, s);
+  for (const auto& m : result.metrics) insert_metric(db_, path_, run_id, m);
+  for (const auto& c : result.criteria) insert_criterion(db_, path_, run_id, c);
+  for (const auto& s : result.streams) insert_stream(db_, path_, run_id, s);
   Stmt st(db_, path_,
-          "UPDATE runs SET status = ?, reason = ?, ended_at = ?, sample_count = ?, link_stats = ? "
-          "WHERE id = ? AND status = 'running'");
-  st.bind(1, to_string(status)).bind(2, reason).bind(3, utc_now_iso8601()).bind(4, sample_count);
-  if (link_stats.is_null()) st.bind_null(5); else st.bind(5, link_stats.dump());
-  st.bind(6, run_id).run();
+          "UPDATE runs SET status = ?, reason = ?, ended_at = ?, sample_count = ?, link_stats = ?, signal_unit = ?, "
+          "segments = ? WHERE id = ? AND status = 'running'");
+  st.bind(1, to_string(result.status)).bind(2, result.reason).bind(3, utc_now_iso8601()).bind(4, result.sample_count);
+  if (result.link_stats.is_null()) st.bind_null(5); else st.bind(5, result.link_stats.dump());
+  st.bind(6, result.signal_unit);
+  if (result.segments.is_null()) st.bind_null(7); else st.bind(7, result.segments.dump());
+  st.bind(8, run_id).run();
   txn.commit();
 }
 
-void ResultsDb::abort_run(std::int64_t run_id, const std::string& reason) {
+void ResultsDb::abort_run(std::int64_t run_id, const std::string& reason, const std::string& phase,
+                          const std::string& error_kind) {
   WriteTxn txn(db_, path_);
   check_run_running(db_, path_, run_id);
   Stmt st(db_, path_,
-          "UPDATE runs SET status = 'aborted', reason = ?, ended_at = ? WHERE id = ? AND status = 'running'");
-  st.bind(1, reason).bind(2, utc_now_iso8601()).bind(3, run_id).run();
+          "UPDATE runs SET status = 'aborted', reason = ?, ended_at = ?, failed_phase = ?, error_kind = ? "
+          "WHERE id = ? AND status = 'running'");
+  st.bind(1, reason).bind(2, utc_now_iso8601());
+  if (phase.empty()) st.bind_null(3); else st.bind(3, phase);
+  if (error_kind.empty()) st.bind_null(4); else st.bind(4, error_kind);
+  st.bind(5, run_id).run();
   txn.commit();
 }
 
@@ -667,9 +836,7 @@ std::optional<RunRecord> ResultsDb::get_run(std::int64_t run_id) {
 }
 
 std::vector<Metric> ResultsDb::get_metrics(std::int64_t run_id) {
-  Stmt st(db_, path_,
-          "SELECT name, value, unit, limit_text, limit_value, comparison, pass, detail FROM metrics "
-          "WHERE run_id = ? ORDER BY id");
+  Stmt st(db_, path_, "SELECT name, value, unit, grp, detail FROM metrics WHERE run_id = ? ORDER BY id");
   st.bind(1, run_id);
   std::vector<Metric> out;
   while (st.step()) {
@@ -677,12 +844,33 @@ std::vector<Metric> ResultsDb::get_metrics(std::int64_t run_id) {
     m.name = st.text(0);
     m.value = st.real(1);
     m.unit = st.text(2);
-    m.limit_text = st.text(3);
-    if (!st.is_null(4)) m.limit_value = st.real(4);
-    m.comparison = st.text(5);
-    if (!st.is_null(6)) m.pass = st.i64(6) != 0;
-    if (!st.is_null(7)) m.detail = nlohmann::json::parse(st.text(7), nullptr, false);
+    m.group = st.text(3);
+    if (!st.is_null(4)) m.detail = nlohmann::json::parse(st.text(4), nullptr, false);
     out.push_back(std::move(m));
+  }
+  return out;
+}
+
+std::vector<CriterionRecord> ResultsDb::get_criteria(std::int64_t run_id) {
+  Stmt st(db_, path_,
+          "SELECT metric, grp, comparison, limit_lo, limit_hi, value, unit, pass, marginal, keys, origin FROM criteria "
+          "WHERE run_id = ? ORDER BY id");
+  st.bind(1, run_id);
+  std::vector<CriterionRecord> out;
+  while (st.step()) {
+    CriterionRecord c;
+    c.metric = st.text(0);
+    c.group = st.text(1);
+    c.comparison = st.text(2);
+    if (!st.is_null(3)) c.lower = st.real(3);
+    if (!st.is_null(4)) c.upper = st.real(4);
+    c.value = st.real(5);
+    c.unit = st.text(6);
+    c.pass = st.i64(7) != 0;
+    c.marginal = st.i64(8) != 0;
+    c.keys = st.text(9);
+    c.origin = st.text(10);
+    out.push_back(std::move(c));
   }
   return out;
 }

@@ -5,7 +5,7 @@
 // consistent file):
 //   begin_run        inserts the run as 'running' with the writer's pid and host;
 //   add_metric/add_stream  optional intermediate data;
-//   finish_run       the last metrics/streams AND the final status in ONE transaction,
+//   finish_run       the last metrics/streams, the criteria AND the final status in ONE transaction,
 //                    so a run is never 'passed' with data missing;
 //   abort_run        status 'aborted' with a reason.
 // At open, runs left 'running' by a dead writer on this host become 'aborted' (see recover()).
@@ -36,6 +36,7 @@ class DbError : public std::runtime_error {
 
 inline constexpr const char* kDefaultDbPath = "rig-results.sqlite";
 inline constexpr int kBusyTimeoutMs = 10000;
+inline constexpr int kStreamCompressionLevel = 1;  // zlib level of stream payloads (docs/database.md)
 // Runs of other hosts still 'running' after this long are aborted as stale at open.
 inline constexpr std::int64_t kStaleRunningHours = 72;
 
@@ -71,16 +72,38 @@ struct RunInfo {
   std::optional<std::int64_t> seed;
 };
 
+// A measured value (one per name and run; writing a name again replaces it). Whether it passed
+// is not here: that is a criterion's (below), so a metric limited twice keeps both verdicts.
 struct Metric {
   std::string name;
   double value = 0.0;                  // NaN is stored as NULL and read back as NaN
-  std::string unit;
-  std::string limit_text;              // human form, e.g. ">= 10"
-  std::optional<double> limit_value;
-  std::string comparison;              // "<", "<=", ">", ">=", "==", "within" or empty
-  std::optional<bool> pass;            // empty: informational
+  std::string unit;                    // e.g. "deg/s", "(deg/s)^2", "1" (dimensionless)
+  std::string group;                   // conformance, noise, dynamics, health, link, model
   nlohmann::json detail;               // e.g. {"ci": [lo, hi]}; null for none
 };
+
+// One criterion of a run: (metric, comparison, limits) with the value it judged and the verdict.
+// Rows of their own (table `criteria`), any number per metric.
+struct CriterionRecord {
+  std::string metric;
+  std::string group;
+  std::string comparison;              // ">=", "<=", "within", "=="; schema-2 rows may also hold "<", ">"
+  std::optional<double> lower;         // ">=", "within", "==" (the value)
+  std::optional<double> upper;         // "<=", "within", "==" (the value)
+  double value = 0.0;                  // NaN (not measured) is stored as NULL
+  std::string unit;
+  bool pass = false;
+  bool marginal = false;               // passed within the metric's marginal band (docs/metrics.md)
+  std::string keys;                    // the scenario keys that stated it, ", "-separated
+  // "run": judged by the run. Migrated from schema 2: "schema-2" (its metrics row), or
+  // "schema-2-reason" (a failure schema 2 overwrote, recovered from the run's reason).
+  std::string origin = "run";
+
+  std::string limit_text() const;      // ">= 10", "<= 5e-05", "within [0.9, 1.1]", "== 0"
+  std::string verdict() const;         // "pass", "marginal", "fail"
+};
+// The limit text of a comparison and its limits (also for criteria not yet stored).
+std::string format_limits(const std::string& comparison, std::optional<double> lower, std::optional<double> upper);
 
 struct Stream {
   StreamKind kind = StreamKind::kRaw;
@@ -112,6 +135,25 @@ struct RunRecord {
   std::optional<std::int64_t> seed;
   std::optional<BoardInfo> board;
   nlohmann::json link_stats;           // null when none
+  std::string signal_unit;             // the scenario's signal unit; empty for runs before schema 3
+  nlohmann::json segments;             // the held-out split (docs/database.md); null when none
+  std::string failed_phase;            // aborted runs: source, calibrate, plan, connect, stream, score, record
+  std::string error_kind;              // aborted runs: the drivers' ErrorKind when the link failed
+  int recorded_schema = 0;             // schema version the run was written by (2: migrated)
+};
+
+// What finish_run stores, in one transaction. The status must agree with the criteria: 'passed'
+// needs at least one criterion and none failing, 'failed' at least one failing.
+struct RunResult {
+  RunStatus status = RunStatus::kFailed;
+  std::string reason;
+  std::int64_t sample_count = 0;
+  std::vector<Metric> metrics;
+  std::vector<CriterionRecord> criteria;
+  std::vector<Stream> streams;
+  nlohmann::json link_stats;           // null for none
+  std::string signal_unit;
+  nlohmann::json segments;             // null for none
 };
 
 struct RunFilter {
@@ -152,11 +194,12 @@ class ResultsDb {
   std::int64_t begin_run(const RunInfo& info);
   void add_metric(std::int64_t run_id, const Metric& metric);
   void add_stream(std::int64_t run_id, const Stream& stream);
-  // Final status with the last data, one transaction. Only a 'running' run can be finished.
-  void finish_run(std::int64_t run_id, RunStatus status, const std::string& reason, std::int64_t sample_count,
-                  std::span<const Metric> metrics = {}, std::span<const Stream> streams = {},
-                  const nlohmann::json& link_stats = nullptr);
-  void abort_run(std::int64_t run_id, const std::string& reason);
+  // Final status with the last data, one transaction. Only a 'running' run can be finished;
+  // throws std::invalid_argument when the status disagrees with the criteria (RunResult).
+  void finish_run(std::int64_t run_id, const RunResult& result);
+  // 'aborted' with the reason; `phase` and `error_kind` (drivers::ErrorKind name) when known.
+  void abort_run(std::int64_t run_id, const std::string& reason, const std::string& phase = {},
+                 const std::string& error_kind = {});
 
   // Runs left 'running' by a dead writer on this host (or stale on another host) become
   // 'aborted'. Called at open unless OpenOptions::recover is false; returns the runs touched.
@@ -165,6 +208,7 @@ class ResultsDb {
   std::vector<RunRecord> list_runs(const RunFilter& filter = {});
   std::optional<RunRecord> get_run(std::int64_t run_id);
   std::vector<Metric> get_metrics(std::int64_t run_id);
+  std::vector<CriterionRecord> get_criteria(std::int64_t run_id);  // in the order the run judged them
   std::vector<StreamInfo> list_streams(std::int64_t run_id);
   // Decoded samples; throws DbError when the run has no such stream or its checksum fails.
   std::vector<double> get_stream(std::int64_t run_id, StreamKind kind);

@@ -5,6 +5,11 @@
 #include <fmt/format.h>
 
 namespace rig::db {
+namespace {
+nlohmann::json number_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+nlohmann::json optional_number(std::optional<double> v) { return v ? number_or_null(*v) : nlohmann::json(nullptr); }
+nlohmann::json text_or_null(const std::string& s) { return s.empty() ? nlohmann::json(nullptr) : nlohmann::json(s); }
+}  // namespace
 
 std::string fw_version_string(std::uint32_t fw_version) {
   return fmt::format("{}.{}", fw_version >> 16, fw_version & 0xFFFFu);
@@ -13,17 +18,42 @@ std::string fw_version_string(std::uint32_t fw_version) {
 nlohmann::json metric_to_json(const Metric& m) {
   nlohmann::json j;
   j["name"] = m.name;
-  j["value"] = std::isfinite(m.value) ? nlohmann::json(m.value) : nlohmann::json(nullptr);
+  j["value"] = number_or_null(m.value);
   j["unit"] = m.unit;
-  j["limit"] = m.limit_text;
-  j["limit_value"] = m.limit_value ? nlohmann::json(*m.limit_value) : nlohmann::json(nullptr);
-  j["comparison"] = m.comparison;
-  j["pass"] = m.pass ? nlohmann::json(*m.pass) : nlohmann::json(nullptr);
+  j["group"] = m.group;
   j["detail"] = m.detail;
   return j;
 }
 
-nlohmann::json run_to_json(const RunRecord& r, std::span<const Metric> metrics) {
+nlohmann::json criterion_to_json(const CriterionRecord& c) {
+  nlohmann::json j;
+  j["metric"] = c.metric;
+  j["group"] = c.group;
+  j["comparison"] = c.comparison;
+  j["lower"] = optional_number(c.lower);
+  j["upper"] = optional_number(c.upper);
+  j["limit"] = c.limit_text();
+  j["value"] = number_or_null(c.value);
+  j["unit"] = c.unit;
+  j["verdict"] = c.verdict();
+  j["pass"] = c.pass;
+  j["keys"] = c.keys;
+  j["origin"] = c.origin;
+  return j;
+}
+
+CriteriaCount count_criteria(std::span<const CriterionRecord> criteria) {
+  CriteriaCount n;
+  for (const auto& c : criteria) {
+    ++n.total;
+    n.passed += c.pass ? 1 : 0;
+    n.marginal += c.marginal ? 1 : 0;
+  }
+  return n;
+}
+
+nlohmann::json run_to_json(const RunRecord& r, std::span<const Metric> metrics,
+                           std::span<const CriterionRecord> criteria) {
   nlohmann::json j;
   j["id"] = r.id;
   j["scenario"] = r.scenario;
@@ -46,6 +76,17 @@ nlohmann::json run_to_json(const RunRecord& r, std::span<const Metric> metrics) 
   else
     j["board"] = nullptr;
   j["link_stats"] = r.link_stats;
+  j["signal_unit"] = r.signal_unit;
+  j["segments"] = r.segments;
+  j["failed_phase"] = text_or_null(r.failed_phase);
+  j["error_kind"] = text_or_null(r.error_kind);
+  j["recorded_schema"] = r.recorded_schema;
+  nlohmann::json cs = nlohmann::json::array();
+  for (const auto& c : criteria) cs.push_back(criterion_to_json(c));
+  j["criteria"] = std::move(cs);
+  const CriteriaCount n = count_criteria(criteria);
+  j["criteria_passed"] = n.passed;
+  j["criteria_total"] = n.total;
   nlohmann::json ms = nlohmann::json::array();
   for (const auto& m : metrics) ms.push_back(metric_to_json(m));
   j["metrics"] = std::move(ms);

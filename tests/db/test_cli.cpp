@@ -34,7 +34,21 @@ Result run_rig(const std::string& args, bool merge_stderr = false) {
   return r;
 }
 
-// A database with two runs: a passed one with streams and a running one.
+CriterionRecord criterion(std::string metric, std::string cmp, std::optional<double> lo, std::optional<double> hi,
+                          double value, std::string unit, bool pass) {
+  CriterionRecord c;
+  c.metric = std::move(metric);
+  c.comparison = std::move(cmp);
+  c.lower = lo;
+  c.upper = hi;
+  c.value = value;
+  c.unit = std::move(unit);
+  c.pass = pass;
+  return c;
+}
+
+// A database with three runs: a passed one with streams, a running one, and a failed one whose
+// two-sided criterion fails on its lower side.
 std::int64_t populate(const std::string& path) {
   auto db = ResultsDb::open(path);
   const auto scen = db.upsert_scenario("paper-replay", "scenarios/paper.toml", "x");
@@ -45,12 +59,27 @@ std::int64_t populate(const std::string& path) {
   const auto id = db.begin_run(info);
   const std::vector<double> raw = {0.1, -0.25, 1.0 / 3.0, 2.4899};
   const std::vector<std::uint32_t> board_words = {0x00000000u, 0xFF800000u, 0x01400000u};  // 1, -1, 3
-  db.finish_run(id, RunStatus::kPassed, "", 4,
-                std::vector<Metric>{{"variance_ratio", 18.0, "", ">= 10", 10.0, ">=", true, nullptr},
-                                    {"mean_shift", 1e-5, "deg/s", "<= 1e-4", 1e-4, "<=", true, nullptr}},
-                std::vector<Stream>{Stream::from_doubles(StreamKind::kRaw, 100.0, raw),
-                                    Stream::from_c3x_words(StreamKind::kBoard, 100.0, board_words)});
+  RunResult result;
+  result.status = RunStatus::kPassed;
+  result.sample_count = 4;
+  result.metrics = {{"variance_ratio", 18.0, "1", "noise", nullptr}, {"mean_shift", 1e-5, "deg/s", "noise", nullptr}};
+  result.criteria = {criterion("variance_ratio", ">=", 10.0, std::nullopt, 18.0, "1", true),
+                     criterion("mean_shift", "<=", std::nullopt, 1e-4, 1e-5, "deg/s", true)};
+  result.streams = {Stream::from_doubles(StreamKind::kRaw, 100.0, raw),
+                    Stream::from_c3x_words(StreamKind::kBoard, 100.0, board_words)};
+  result.signal_unit = "deg/s";
+  db.finish_run(id, result);
   db.begin_run({});
+  RunInfo gain_info;
+  gain_info.scenario_ref = db.upsert_scenario("rate-fidelity", "scenarios/rate-fidelity.toml", "y");
+  const auto gain_run = db.begin_run(gain_info);
+  RunResult failed;
+  failed.status = RunStatus::kFailed;
+  failed.reason = "tracking_gain = 0.988278 1, limit within [0.995, 1.1]";
+  failed.metrics = {{"tracking_gain", 0.988278, "1", "dynamics", nullptr}};
+  failed.criteria = {criterion("tracking_gain", "within", 0.995, 1.1, 0.988278, "1", false),
+                     criterion("max_reference_deviation", "<=", std::nullopt, 1e-5, 2.4e-7, "deg/s", true)};
+  db.finish_run(gain_run, failed);
   return id;
 }
 
@@ -69,18 +98,33 @@ TEST(Cli, RunsJsonShape) {
   const auto r = run_rig("runs --db " + path + " --json");
   ASSERT_EQ(r.exit_code, 0) << r.out;
   const auto j = nlohmann::json::parse(r.out);
-  ASSERT_EQ(j["runs"].size(), 2u);
+  ASSERT_EQ(j["runs"].size(), 3u);
   const auto& first = j["runs"][0];
   EXPECT_EQ(first["id"], id);
   EXPECT_EQ(first["scenario"], "paper-replay");
   EXPECT_EQ(first["status"], "passed");
   EXPECT_EQ(first["board"]["board_id"], 0xBEEF);
+  EXPECT_EQ(first["signal_unit"], "deg/s");
   ASSERT_EQ(first["metrics"].size(), 2u);
   EXPECT_EQ(first["metrics"][0]["name"], "variance_ratio");
   EXPECT_EQ(first["metrics"][0]["value"], 18.0);
-  EXPECT_EQ(first["metrics"][0]["limit"], ">= 10");
-  EXPECT_EQ(first["metrics"][0]["pass"], true);
+  EXPECT_EQ(first["metrics"][0]["unit"], "1");
+  EXPECT_EQ(first["metrics"][0]["group"], "noise");
+  ASSERT_EQ(first["criteria"].size(), 2u);
+  EXPECT_EQ(first["criteria"][0]["metric"], "variance_ratio");
+  EXPECT_EQ(first["criteria"][0]["limit"], ">= 10");
+  EXPECT_EQ(first["criteria"][0]["lower"], 10.0);
+  EXPECT_TRUE(first["criteria"][0]["upper"].is_null());
+  EXPECT_EQ(first["criteria"][0]["verdict"], "pass");
+  EXPECT_EQ(first["criteria_passed"], 2);
   EXPECT_EQ(j["runs"][1]["status"], "running");
+  const auto& failed = j["runs"][2];
+  EXPECT_EQ(failed["status"], "failed");
+  EXPECT_EQ(failed["criteria"][0]["limit"], "within [0.995, 1.1]");
+  EXPECT_EQ(failed["criteria"][0]["verdict"], "fail");
+  EXPECT_EQ(failed["criteria"][0]["pass"], false);
+  EXPECT_EQ(failed["criteria_passed"], 1);
+  EXPECT_EQ(failed["criteria_total"], 2);
 
   const auto filtered = nlohmann::json::parse(run_rig("runs --db " + path + " --json --scenario paper-replay").out);
   EXPECT_EQ(filtered["runs"].size(), 1u);
@@ -97,6 +141,7 @@ TEST(Cli, RunsTableAndShow) {
   ASSERT_EQ(table.exit_code, 0);
   EXPECT_NE(table.out.find("paper-replay"), std::string::npos) << table.out;
   EXPECT_NE(table.out.find("2/2"), std::string::npos) << table.out;
+  EXPECT_NE(table.out.find("1/2"), std::string::npos) << table.out;  // the failed two-sided criterion counts
   const auto show = run_rig("show " + std::to_string(id) + " --db " + path);
   ASSERT_EQ(show.exit_code, 0);
   EXPECT_NE(show.out.find("variance_ratio"), std::string::npos) << show.out;
@@ -105,6 +150,11 @@ TEST(Cli, RunsTableAndShow) {
   const auto js = nlohmann::json::parse(run_rig("show " + std::to_string(id) + " --db " + path + " --json").out);
   EXPECT_EQ(js["id"], id);
   EXPECT_EQ(js["streams"].size(), 2u);
+  const auto failed = run_rig("show " + std::to_string(id + 2) + " --db " + path);
+  ASSERT_EQ(failed.exit_code, 0);
+  EXPECT_NE(failed.out.find("criteria: 1 of 2 passed"), std::string::npos) << failed.out;
+  EXPECT_NE(failed.out.find("within [0.995, 1.1]"), std::string::npos) << failed.out;
+  EXPECT_NE(failed.out.find("FAIL"), std::string::npos) << failed.out;
 }
 
 TEST(Cli, ExportWritesSamples) {

@@ -35,11 +35,21 @@ TEST(Concurrent, FourWriterProcesses) {
           std::vector<double> v(3000);
           for (std::size_t i = 0; i < v.size(); ++i) v[i] = w + 0.001 * static_cast<double>(i);
           db.add_stream(id, Stream::from_doubles(StreamKind::kRaw, 100.0, v));
-          std::vector<Metric> ms;
-          for (int k = 0; k < kMetrics; ++k)
-            ms.push_back({fmt::format("m{}", k), w * 1000.0 + r * 10 + k, "", "", std::nullopt, "", true, nullptr});
-          db.finish_run(id, RunStatus::kPassed, "", static_cast<std::int64_t>(v.size()), ms,
-                        std::vector<Stream>{Stream::from_doubles(StreamKind::kReference, 100.0, v)});
+          RunResult result;
+          result.status = RunStatus::kPassed;
+          result.sample_count = static_cast<std::int64_t>(v.size());
+          for (int k = 0; k < kMetrics; ++k) {
+            result.metrics.push_back({fmt::format("m{}", k), w * 1000.0 + r * 10 + k, "", "", nullptr});
+            CriterionRecord c;
+            c.metric = fmt::format("m{}", k);
+            c.comparison = ">=";
+            c.lower = 0.0;
+            c.value = result.metrics.back().value;
+            c.pass = true;
+            result.criteria.push_back(c);
+          }
+          result.streams = {Stream::from_doubles(StreamKind::kReference, 100.0, v)};
+          db.finish_run(id, result);
         }
         ::_exit(0);
       } catch (const std::exception& e) {
@@ -63,6 +73,7 @@ TEST(Concurrent, FourWriterProcesses) {
     EXPECT_EQ(r.status, RunStatus::kPassed);
     EXPECT_EQ(r.scenario, "shared");
     EXPECT_EQ(db.get_metrics(r.id).size(), static_cast<std::size_t>(kMetrics));
+    EXPECT_EQ(db.get_criteria(r.id).size(), static_cast<std::size_t>(kMetrics));
     EXPECT_EQ(db.list_streams(r.id).size(), 2u);
     const auto v = db.get_stream(r.id, StreamKind::kRaw);
     ASSERT_EQ(v.size(), 3000u);

@@ -23,15 +23,14 @@ namespace {
     o.recover = false;
     auto db = ResultsDb::open(path, o);
     const auto id = db.begin_run({});
-    db.add_metric(id, {"first", 1.0, "", "", std::nullopt, "", std::nullopt, nullptr});
+    db.add_metric(id, {"first", 1.0, "", "", nullptr});
     std::vector<double> v(20000, 0.5);
     db.add_stream(id, Stream::from_doubles(StreamKind::kRaw, 100.0, v));
     const std::int64_t msg = id;
     if (::write(fd, &msg, sizeof msg) != sizeof msg) ::_exit(3);
     for (long i = 0;; ++i) {
       if (keep_writing) {
-        db.add_metric(id, {fmt::format("m{}", i % 50), static_cast<double>(i), "", "", std::nullopt, "",
-                           std::nullopt, nullptr});
+        db.add_metric(id, {fmt::format("m{}", i % 50), static_cast<double>(i), "", "", nullptr});
         v[static_cast<std::size_t>(i) % v.size()] = static_cast<double>(i);
         db.add_stream(id, Stream::from_doubles(StreamKind::kBoard, 100.0, v));
       } else {

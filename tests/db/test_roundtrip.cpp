@@ -27,6 +27,18 @@ std::vector<double> awkward_doubles() {
   for (int i = 0; i < 5000; ++i) v.push_back(std::sin(i * 0.001) * 1e-3 + 2.4899);
   return v;
 }
+CriterionRecord criterion(std::string metric, std::string cmp, std::optional<double> lo, std::optional<double> hi,
+                          double value, bool pass, bool marginal = false) {
+  CriterionRecord c;
+  c.metric = std::move(metric);
+  c.comparison = std::move(cmp);
+  c.lower = lo;
+  c.upper = hi;
+  c.value = value;
+  c.pass = pass;
+  c.marginal = marginal;
+  return c;
+}
 RunFilter by_scenario(const std::string& s) {
   RunFilter f;
   f.scenario = s;
@@ -59,7 +71,7 @@ TEST(RoundTrip, RunMetricsStreams) {
   EXPECT_EQ(r->host, this_host());
   EXPECT_TRUE(r->ended_at.empty());
 
-  Metric ratio{"variance_ratio", 17.94, "", ">= 10", 10.0, ">=", true, {{"ci", {16.1, 19.9}}}};
+  Metric ratio{"variance_ratio", 17.94, "1", "noise", {{"ci", {16.1, 19.9}}}};
   db.add_metric(id, ratio);
   const auto raw = awkward_doubles();
   db.add_stream(id, Stream::from_doubles(StreamKind::kRaw, 100.0, raw));
@@ -68,12 +80,22 @@ TEST(RoundTrip, RunMetricsStreams) {
                                             0x00C00000u, 0x7F7FFFFFu, 0x81000000u};
   std::vector<double> ref(1000);
   for (std::size_t i = 0; i < ref.size(); ++i) ref[i] = 1.0 / (1.0 + static_cast<double>(i));
-  const Metric nan_metric{"mean_shift", std::numeric_limits<double>::quiet_NaN(), "deg/s", "", std::nullopt, "",
-                          std::nullopt, nullptr};
-  const std::vector<Metric> last = {nan_metric, {"variance_ratio", 18.5, "", ">= 10", 10.0, ">=", true, nullptr}};
-  const std::vector<Stream> streams = {Stream::from_c3x_words(StreamKind::kBoard, 100.0, words),
-                                       Stream::from_doubles(StreamKind::kReference, 100.0, ref, StreamEncoding::kF32)};
-  db.finish_run(id, RunStatus::kPassed, "all criteria met", 5010, last, streams, {{"frames", 51}, {"naks", 0}});
+  const Metric nan_metric{"mean_shift", std::numeric_limits<double>::quiet_NaN(), "deg/s", "noise", nullptr};
+  RunResult result;
+  result.status = RunStatus::kPassed;
+  result.reason = "all criteria met";
+  result.sample_count = 5010;
+  result.metrics = {nan_metric, {"variance_ratio", 18.5, "1", "noise", nullptr}};
+  // The same metric limited twice: two rows, neither overwrites the other.
+  result.criteria = {criterion("variance_ratio", ">=", 10.0, std::nullopt, 18.5, true),
+                     criterion("variance_ratio", "<=", std::nullopt, 1e6, 18.5, true),
+                     criterion("tracking_gain", "within", 0.9, 1.1, 1.05, true, true)};
+  result.streams = {Stream::from_c3x_words(StreamKind::kBoard, 100.0, words),
+                    Stream::from_doubles(StreamKind::kReference, 100.0, ref, StreamEncoding::kF32)};
+  result.link_stats = {{"frames", 51}, {"naks", 0}};
+  result.signal_unit = "deg/s";
+  result.segments = {{"rule", "fraction 0.2"}};
+  db.finish_run(id, result);
 
   r = db.get_run(id);
   ASSERT_TRUE(r);
@@ -87,6 +109,10 @@ TEST(RoundTrip, RunMetricsStreams) {
   ASSERT_TRUE(r->board);
   EXPECT_EQ(r->board->board_id, 0xC33u);
   EXPECT_EQ(r->link_stats["frames"], 51);
+  EXPECT_EQ(r->signal_unit, "deg/s");
+  EXPECT_EQ(r->segments["rule"], "fraction 0.2");
+  EXPECT_EQ(r->recorded_schema, ResultsDb::latest_schema_version());
+  EXPECT_TRUE(r->failed_phase.empty());
   EXPECT_FALSE(r->ended_at.empty());
   EXPECT_GE(r->ended_at, r->started_at);
 
@@ -94,11 +120,20 @@ TEST(RoundTrip, RunMetricsStreams) {
   ASSERT_EQ(metrics.size(), 2u);  // variance_ratio replaced, not duplicated
   EXPECT_EQ(metrics[0].name, "variance_ratio");
   EXPECT_EQ(metrics[0].value, 18.5);
-  EXPECT_EQ(metrics[0].limit_value, 10.0);
-  EXPECT_EQ(metrics[0].pass, true);
+  EXPECT_EQ(metrics[0].unit, "1");
+  EXPECT_EQ(metrics[0].group, "noise");
   EXPECT_TRUE(std::isnan(metrics[1].value));
-  EXPECT_FALSE(metrics[1].pass.has_value());
   EXPECT_EQ(metrics[1].unit, "deg/s");
+  const auto criteria = db.get_criteria(id);
+  ASSERT_EQ(criteria.size(), 3u);
+  EXPECT_EQ(criteria[0].limit_text(), ">= 10");
+  EXPECT_EQ(criteria[1].limit_text(), "<= 1e+06");
+  EXPECT_EQ(criteria[2].limit_text(), "within [0.9, 1.1]");
+  EXPECT_EQ(criteria[2].lower, 0.9);
+  EXPECT_EQ(criteria[2].upper, 1.1);
+  EXPECT_TRUE(criteria[2].marginal);
+  EXPECT_EQ(criteria[2].verdict(), "marginal");
+  EXPECT_EQ(criteria[0].origin, "run");
 
   const auto raw_back = db.get_stream(id, StreamKind::kRaw);
   ASSERT_EQ(raw_back.size(), raw.size());
@@ -124,7 +159,10 @@ TEST(RoundTrip, RunMetricsStreams) {
 
   // A finished run takes no more data and cannot be finished twice.
   EXPECT_THROW(db.add_metric(id, ratio), DbError);
-  EXPECT_THROW(db.finish_run(id, RunStatus::kFailed, "again", 0), DbError);
+  RunResult again;
+  again.status = RunStatus::kFailed;
+  again.criteria = {criterion("variance_ratio", ">=", 10.0, std::nullopt, 1.0, false)};
+  EXPECT_THROW(db.finish_run(id, again), DbError);
   EXPECT_THROW(db.abort_run(id, "late"), DbError);
   EXPECT_THROW(db.get_stream(id + 100, StreamKind::kRaw), DbError);
 }
@@ -135,8 +173,13 @@ TEST(RoundTrip, MissingStreamAndCorruption) {
   auto db = ResultsDb::open(path);
   const auto id = db.begin_run({});
   std::vector<double> v(2000, 1.25);
-  db.finish_run(id, RunStatus::kFailed, "variance ratio 3 < 10", 2000, {},
-                std::vector<Stream>{Stream::from_doubles(StreamKind::kRaw, 50.0, v)});
+  RunResult result;
+  result.status = RunStatus::kFailed;
+  result.reason = "variance ratio 3 < 10";
+  result.sample_count = 2000;
+  result.criteria = {criterion("variance_ratio", ">=", 10.0, std::nullopt, 3.0, false)};
+  result.streams = {Stream::from_doubles(StreamKind::kRaw, 50.0, v)};
+  db.finish_run(id, result);
   EXPECT_THROW(db.get_stream(id, StreamKind::kBoard), DbError);
   EXPECT_EQ(db.get_stream(id, StreamKind::kRaw), v);
   // Flip the stored checksum, then a byte of the compressed data: both are detected.
@@ -203,13 +246,17 @@ TEST(RunJson, Shape) {
   info.scenario_ref = scen;
   info.board_ref = board;
   const auto id = db.begin_run(info);
-  db.finish_run(id, RunStatus::kFailed, "ratio below limit", 100,
-                std::vector<Metric>{{"variance_ratio", 3.5, "", ">= 10", 10.0, ">=", false, nullptr},
-                                    {"mean_shift", std::nan(""), "deg/s", "", std::nullopt, "", std::nullopt, nullptr}});
+  RunResult result;
+  result.status = RunStatus::kFailed;
+  result.reason = "ratio below limit";
+  result.sample_count = 100;
+  result.metrics = {{"variance_ratio", 3.5, "1", "noise", nullptr}, {"mean_shift", std::nan(""), "deg/s", "noise", nullptr}};
+  result.criteria = {criterion("variance_ratio", ">=", 10.0, std::nullopt, 3.5, false),
+                     criterion("mean_shift", "<=", std::nullopt, 1e-4, std::nan(""), false)};
+  db.finish_run(id, result);
   const auto run = db.get_run(id);
   ASSERT_TRUE(run);
-  const auto metrics = db.get_metrics(id);
-  const auto j = run_to_json(*run, metrics);
+  const auto j = run_to_json(*run, db.get_metrics(id), db.get_criteria(id));
   EXPECT_EQ(j["id"], id);
   EXPECT_EQ(j["scenario"], "paper");
   EXPECT_EQ(j["status"], "failed");
@@ -223,15 +270,45 @@ TEST(RunJson, Shape) {
   ASSERT_EQ(j["metrics"].size(), 2u);
   EXPECT_EQ(j["metrics"][0]["name"], "variance_ratio");
   EXPECT_EQ(j["metrics"][0]["value"], 3.5);
-  EXPECT_EQ(j["metrics"][0]["limit"], ">= 10");
-  EXPECT_EQ(j["metrics"][0]["pass"], false);
+  EXPECT_EQ(j["metrics"][0]["unit"], "1");
   EXPECT_TRUE(j["metrics"][1]["value"].is_null());
-  EXPECT_TRUE(j["metrics"][1]["pass"].is_null());
+  ASSERT_EQ(j["criteria"].size(), 2u);
+  EXPECT_EQ(j["criteria"][0]["limit"], ">= 10");
+  EXPECT_EQ(j["criteria"][0]["pass"], false);
+  EXPECT_EQ(j["criteria"][0]["verdict"], "fail");
+  EXPECT_TRUE(j["criteria"][1]["value"].is_null());  // not measured
+  EXPECT_EQ(j["criteria_passed"], 0);
+  EXPECT_EQ(j["criteria_total"], 2);
+  EXPECT_TRUE(j["failed_phase"].is_null());
   // A running run has ended_at null and no board when none was recorded.
   const auto open_id = db.begin_run({});
-  const auto jr = run_to_json(*db.get_run(open_id), {});
+  const auto jr = run_to_json(*db.get_run(open_id), {}, {});
   EXPECT_TRUE(jr["ended_at"].is_null());
   EXPECT_TRUE(jr["board"].is_null());
   EXPECT_EQ(jr["status"], "running");
   EXPECT_TRUE(jr["metrics"].empty());
+}
+
+TEST(RoundTrip, StatusMustAgreeWithCriteria) {
+  TempDir dir;
+  auto db = ResultsDb::open(dir.file("v.sqlite"));
+  const auto id = db.begin_run({});
+  RunResult r;
+  r.status = RunStatus::kPassed;
+  r.criteria = {criterion("tracking_gain", "within", 0.995, 1.1, 0.988, false)};
+  EXPECT_THROW(db.finish_run(id, r), std::invalid_argument);  // 'passed' with a failing criterion
+  r.criteria.clear();
+  EXPECT_THROW(db.finish_run(id, r), std::invalid_argument);  // 'passed' with no criterion at all
+  r.status = RunStatus::kFailed;
+  r.criteria = {criterion("tracking_gain", "within", 0.9, 1.1, 0.988, true)};
+  EXPECT_THROW(db.finish_run(id, r), std::invalid_argument);  // 'failed' with every criterion passing
+  r.criteria = {criterion("tracking_gain", "between", 0.9, 1.1, 0.988, false)};
+  EXPECT_THROW(db.finish_run(id, r), std::invalid_argument);  // not a comparison
+  EXPECT_EQ(db.get_run(id)->status, RunStatus::kRunning);   // nothing was written
+  EXPECT_TRUE(db.get_criteria(id).empty());
+  db.abort_run(id, "stream: link lost", "stream", "timeout");
+  const auto run = db.get_run(id);
+  EXPECT_EQ(run->status, RunStatus::kAborted);
+  EXPECT_EQ(run->failed_phase, "stream");
+  EXPECT_EQ(run->error_kind, "timeout");
 }

@@ -43,7 +43,7 @@ TEST(Schema, FreshFileGetsLatestVersion) {
   EXPECT_EQ(scalar(path, "SELECT count(*) FROM schema_migrations"), ResultsDb::latest_schema_version());
   EXPECT_EQ(scalar(path, "SELECT count(*) FROM schema_migrations WHERE applied_at LIKE '____-__-__T__:__:__.___Z'"),
             ResultsDb::latest_schema_version());
-  for (const char* t : {"boards", "scenarios", "runs", "metrics", "streams"})
+  for (const char* t : {"boards", "scenarios", "runs", "metrics", "criteria", "streams"})
     EXPECT_EQ(scalar(path, std::string("SELECT count(*) FROM sqlite_master WHERE type='table' AND name='") + t + "'"), 1)
         << t;
   // WAL is a property of the file: a plain connection sees it.
@@ -70,29 +70,38 @@ TEST(Schema, MigratesVersionZeroFile) {
 }
 
 TEST(Schema, MigratesOlderVersionKeepingData) {
-  ASSERT_GE(ResultsDb::latest_schema_version(), 2);
+  ASSERT_GE(ResultsDb::latest_schema_version(), 3);
   TempDir dir;
   const auto path = dir.file("v1.sqlite");
-  std::int64_t run = 0;
   {
     OpenOptions o;
     o.target_version = 1;
     auto db = ResultsDb::open(path, o);
     EXPECT_EQ(db.schema_version(), 1);
-    run = db.begin_run({});
-    Metric m;
-    m.name = "var_ratio";
-    m.value = 18.0;
-    db.finish_run(run, RunStatus::kPassed, "", 10, std::vector<Metric>{m});
   }
+  // Rows as the version-1 code wrote them (its metrics table carried the limits).
+  raw_exec(path,
+           "INSERT INTO runs (id, started_at, ended_at, host, status, writer_pid, sample_count) "
+           "VALUES (7, '2026-01-01T00:00:00.000Z', '2026-01-01T00:00:01.000Z', 'h', 'passed', 1, 10);"
+           "INSERT INTO metrics (run_id, name, value, unit, limit_text, limit_value, comparison, pass) "
+           "VALUES (7, 'var_ratio', 18.0, 'ratio', '>= 10', 10.0, '>=', 1), (7, 'raw_mean', 2.5, 'units', '', NULL, '', NULL);");
   EXPECT_EQ(scalar(path, "SELECT count(*) FROM sqlite_master WHERE type='index' AND name='runs_started_at'"), 0);
   auto db = ResultsDb::open(path);
   EXPECT_EQ(db.schema_version(), ResultsDb::latest_schema_version());
   EXPECT_EQ(scalar(path, "SELECT count(*) FROM sqlite_master WHERE type='index' AND name='runs_started_at'"), 1);
   EXPECT_EQ(scalar(path, "SELECT count(*) FROM schema_migrations"), ResultsDb::latest_schema_version());
-  ASSERT_TRUE(db.get_run(run));
-  EXPECT_EQ(db.get_run(run)->status, RunStatus::kPassed);
-  EXPECT_EQ(db.get_metrics(run).at(0).value, 18.0);
+  ASSERT_TRUE(db.get_run(7));
+  EXPECT_EQ(db.get_run(7)->status, RunStatus::kPassed);
+  EXPECT_EQ(db.get_run(7)->recorded_schema, 2);
+  const auto metrics = db.get_metrics(7);
+  ASSERT_EQ(metrics.size(), 2u);
+  EXPECT_EQ(metrics.at(0).value, 18.0);
+  const auto criteria = db.get_criteria(7);
+  ASSERT_EQ(criteria.size(), 1u);  // only the limited metric is a criterion
+  EXPECT_EQ(criteria[0].metric, "var_ratio");
+  EXPECT_EQ(criteria[0].limit_text(), ">= 10");
+  EXPECT_TRUE(criteria[0].pass);
+  EXPECT_EQ(criteria[0].origin, "schema-2");
 }
 
 TEST(Schema, RefusesNewerVersionUntouched) {
