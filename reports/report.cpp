@@ -21,6 +21,7 @@
 namespace rig::reports {
 
 namespace an = rig::analysis;
+using rig::db::CriterionRecord;
 using rig::db::Metric;
 using rig::db::RunRecord;
 using rig::db::RunStatus;
@@ -316,17 +317,34 @@ ScenarioText scenario_text(rig::db::ResultsDb& db, std::int64_t run_id) {
   return out;
 }
 
-std::string criteria_table(const std::vector<Metric>& criteria) {
+std::string segments_html(const nlohmann::json& s) {
+  auto window = [](const nlohmann::json& w) {
+    const auto first = w.value("first", std::size_t{0}), n = w.value("samples", std::size_t{0});
+    return fmt::format("samples {} to {} ({:g} s)", first, n ? first + n - 1 : first, w.value("duration_s", 0.0));
+  };
+  if (!s.contains("calibration") || !s.contains("scored")) return h(s.dump());
+  return fmt::format("calibration {} (<code>{}</code>): bias, trend, model, Q and R estimated there only; scored {}, "
+                     "of which {} samples quiet (no rate signal, settling margin {} samples)",
+                     window(s["calibration"]), h(s.value("rule", std::string())), window(s["scored"]),
+                     s.value("quiet_samples", std::size_t{0}), s.value("settle_samples", std::size_t{0}));
+}
+
+// One row per criterion as the run judged it; a metric limited on two sides is one `within` row.
+std::string criteria_table(const std::vector<CriterionRecord>& criteria, const std::vector<Metric>& metrics) {
   std::string o =
       "<table class=\"criteria\"><thead><tr><th>Criterion</th><th>Measured</th><th>Unit</th><th>Limit</th>"
       "<th>Confidence interval</th><th>Result</th></tr></thead><tbody>\n";
-  for (const auto& m : criteria) {
-    const bool pass = *m.pass;
+  for (const auto& c : criteria) {
+    const auto m = find_metric(metrics, c.metric);
+    std::string note;
+    if (c.origin == "schema-2") note = " <span class=\"note\">(stored by schema 2)</span>";
+    if (c.origin == "schema-2-reason") note = " <span class=\"note\">(recovered from the run's reason)</span>";
+    const char* word = !c.pass ? "FAIL" : c.marginal ? "MARGINAL" : "PASS";
     o += fmt::format(
-        "<tr class=\"{}\"><td><code>{}</code></td><td class=\"num\">{}</td><td>{}</td><td class=\"num\">{}</td>"
+        "<tr class=\"{}\"><td><code>{}</code>{}</td><td class=\"num\">{}</td><td>{}</td><td class=\"num\">{}</td>"
         "<td class=\"num\">{}</td><td class=\"{}\">{}</td></tr>\n",
-        pass ? "pass-row" : "fail-row", h(m.name), h(value_text(m.value)), h(m.unit), h(m.limit_text),
-        h(ci_text(m.detail)), pass ? "pass" : "fail", pass ? "PASS" : "FAIL");
+        c.pass ? "pass-row" : "fail-row", h(c.metric), note, h(value_text(c.value)), h(c.unit), h(c.limit_text()),
+        h(m ? ci_text(m->detail) : std::string()), c.pass ? "pass" : "fail", word);
   }
   return o + "</tbody></table>\n";
 }
@@ -483,9 +501,12 @@ std::string render_run_report(rig::db::ResultsDb& db, std::int64_t run_id) {
   if (!run_opt) throw std::invalid_argument(fmt::format("{}: run {}: no such run", db.path(), run_id));
   const RunRecord& run = *run_opt;
   const auto metrics = db.get_metrics(run_id);
+  const auto criteria = db.get_criteria(run_id);
   const ScenarioText sc = scenario_text(db, run_id);
-  std::vector<Metric> criteria, info;
-  for (const auto& m : metrics) (m.pass ? criteria : info).push_back(m);
+  std::vector<Metric> info;  // metrics no criterion names
+  for (const auto& m : metrics)
+    if (std::none_of(criteria.begin(), criteria.end(), [&](const CriterionRecord& c) { return c.metric == m.name; }))
+      info.push_back(m);
 
   const std::string word = status_word(run.status);
   std::string css_class = word;
@@ -493,10 +514,9 @@ std::string render_run_report(rig::db::ResultsDb& db, std::int64_t run_id) {
   std::string o;
   o += fmt::format("<div class=\"verdict {}\"><div class=\"word\">{}</div>", css_class, word);
   if (!run.reason.empty()) o += fmt::format("<div class=\"reason\">{}</div>", h(run.reason));
-  std::size_t failed = 0;
-  for (const auto& m : criteria) failed += *m.pass ? 0 : 1;
-  o += fmt::format("<div class=\"reason\">{} of {} acceptance criteria passed</div></div>\n", criteria.size() - failed,
-                   criteria.size());
+  const auto count = rig::db::count_criteria(criteria);
+  o += fmt::format("<div class=\"reason\">{} of {} acceptance criteria passed{}</div></div>\n", count.passed, count.total,
+                   count.marginal ? fmt::format(" ({} marginal)", count.marginal) : std::string());
   o += fmt::format("<h1>Run {} &mdash; {}</h1>\n", run.id, h(run.scenario.empty() ? "(no scenario)" : run.scenario));
 
   auto row = [&](const std::string& k, const std::string& v_escaped) {
@@ -522,10 +542,18 @@ std::string render_run_report(rig::db::ResultsDb& db, std::int64_t run_id) {
   const double dur = seconds_between(run.started_at, run.ended_at);
   row("Duration", std::isfinite(dur) ? fmt::format("{:.1f} s", dur) : std::string("-"));
   row("Samples", fmt::format("{}", run.sample_count));
+  row("Signal unit", run.signal_unit.empty() ? std::string("not recorded (run stored before schema 3)") : h(run.signal_unit));
+  if (run.segments.is_object()) row("Held-out split", segments_html(run.segments));
+  if (!run.failed_phase.empty())
+    row("Failed phase", fmt::format("<code>{}</code>{}", h(run.failed_phase),
+                                    run.error_kind.empty() ? std::string() : fmt::format(", error kind <code>{}</code>", h(run.error_kind))));
+  if (run.recorded_schema > 0 && run.recorded_schema < 3)
+    row("Recorded by", "schema 2: a metric limited on two sides kept only its last limit there; a failed limit "
+                       "that schema 2 overwrote was recovered from the run's reason (docs/database.md)");
   o += "</tbody></table>\n";
 
   o += "<h2>Acceptance criteria</h2>\n";
-  o += criteria.empty() ? std::string("<p>No acceptance criteria were recorded.</p>\n") : criteria_table(criteria);
+  o += criteria.empty() ? std::string("<p>No acceptance criteria were recorded.</p>\n") : criteria_table(criteria, metrics);
   o += "<h2>Paper Table 2 beside the measured figures</h2>\n" + table2(metrics);
   o += "<h2>Plots</h2>\n" + plots_section(db, run, metrics, sc.content);
   o += "<h2>Informational metrics</h2>\n" + info_table(info);
@@ -565,7 +593,12 @@ std::string render_trend_report(rig::db::ResultsDb& db, const rig::db::RunFilter
                 "<th>Status</th><th>Reason</th></tr></thead><tbody>\n";
     // Series per criterion (name + limit, so a metric with two limits gives two plots).
     struct Point { std::size_t index; double value; bool pass; std::int64_t run; std::string date; };
-    struct Track { std::string metric, limit_text; std::optional<double> limit; std::string unit; std::vector<Point> points; };
+    struct Track {
+      std::string metric, limit_text;
+      std::optional<double> lower, upper;
+      std::string unit;
+      std::vector<Point> points;
+    };
     std::vector<Track> tracks;
     for (std::size_t i = 0; i < list.size(); ++i) {
       const RunRecord& r = *list[i];
@@ -578,15 +611,15 @@ std::string render_trend_report(rig::db::ResultsDb& db, const rig::db::RunFilter
                                                     h(r.board->float_format))
                                       : std::string("-"),
                               r.status == RunStatus::kPassed ? "pass" : "fail", word, h(r.reason));
-      for (const auto& m : db.get_metrics(r.id)) {
-        if (!m.pass) continue;
+      for (const auto& c : db.get_criteria(r.id)) {
+        const std::string limit = c.limit_text();
         auto it = std::find_if(tracks.begin(), tracks.end(),
-                               [&](const Track& t) { return t.metric == m.name && t.limit_text == m.limit_text; });
+                               [&](const Track& t) { return t.metric == c.metric && t.limit_text == limit; });
         if (it == tracks.end()) {
-          tracks.push_back({m.name, m.limit_text, m.limit_value, m.unit, {}});
+          tracks.push_back({c.metric, limit, c.lower, c.upper, c.unit, {}});
           it = tracks.end() - 1;
         }
-        it->points.push_back({i + 1, m.value, *m.pass, r.id, r.started_at});
+        it->points.push_back({i + 1, c.value, c.pass, r.id, r.started_at});
       }
     }
     sections += "</tbody></table>\n";
@@ -606,16 +639,23 @@ std::string render_trend_report(rig::db::ResultsDb& db, const rig::db::RunFilter
         s.marker_colors.push_back(pt.pass ? kPassColor : kFailColor);
         if (std::isfinite(pt.value)) lo = std::min(lo, pt.value), hi = std::max(hi, pt.value);
       }
-      if (t.limit) {
-        lo = std::min(lo, *t.limit);
-        hi = std::max(hi, *t.limit);
+      // A `within` criterion draws both of its limits, `==` one line.
+      std::vector<std::pair<double, std::string>> bounds;
+      if (t.lower && t.upper && *t.lower == *t.upper) bounds.emplace_back(*t.lower, t.limit_text);
+      else {
+        if (t.lower) bounds.emplace_back(*t.lower, rig::db::format_limits(">=", t.lower, std::nullopt));
+        if (t.upper) bounds.emplace_back(*t.upper, rig::db::format_limits("<=", std::nullopt, t.upper));
+      }
+      for (const auto& [bound, label] : bounds) {
+        lo = std::min(lo, bound);
+        hi = std::max(hi, bound);
         Series lim;
-        lim.label = "limit " + t.limit_text;
+        lim.label = "limit " + label;
         lim.color = kFailColor;
         lim.dashed = true;
         lim.width = 1.2;
         lim.x = {0.5, static_cast<double>(list.size()) + 0.5};
-        lim.y = {*t.limit, *t.limit};
+        lim.y = {bound, bound};
         p.add(std::move(lim));
       }
       if (lo <= hi) {
@@ -626,7 +666,7 @@ std::string render_trend_report(rig::db::ResultsDb& db, const rig::db::RunFilter
       const auto first = std::find_if(t.points.begin(), t.points.end(), [](const Point& pt) { return !pt.pass; });
       if (first != t.points.end()) {
         crossings.push_back({name, t.metric, t.limit_text, first->run, first->date, first->value, first->index});
-        const double y = std::isfinite(first->value) ? first->value : (t.limit ? *t.limit : 0.0);
+        const double y = std::isfinite(first->value) ? first->value : t.lower ? *t.lower : t.upper ? *t.upper : 0.0;
         p.add(Annotation{static_cast<double>(first->index), y, fmt::format("first failure: run {}", first->run), kFailColor});
       }
       sections += p.svg();

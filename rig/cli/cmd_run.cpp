@@ -9,7 +9,6 @@
 #include <cstdio>
 #include <fstream>
 #include <memory>
-#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -18,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "rig/cli/command.hpp"
+#include "rig/core/run_sinks.hpp"
 #include "rig/core/runner.hpp"
 #include "rig/core/scenario.hpp"
 #include "rig/support/errors.hpp"
@@ -41,102 +41,6 @@ struct RunOpts {
   std::string emulator;
   std::string shared_dir;
 };
-
-const char* status_word(RunOutcome::Status s) {
-  switch (s) {
-    case RunOutcome::Status::Passed: return "PASSED";
-    case RunOutcome::Status::Failed: return "FAILED";
-    default: return "ERROR";
-  }
-}
-
-std::string fmt_value(double v) {
-  if (std::isnan(v)) return "n/a";
-  if (v != 0 && (std::abs(v) < 1e-3 || std::abs(v) >= 1e6)) return fmt::format("{:.4e}", v);
-  return fmt::format("{:.6g}", v);
-}
-
-// The paper's Table 2, printed beside the measured figures so a reader compares at a glance.
-void print_table2(std::FILE* out, const RunOutcome& o) {
-  const auto& t = o.table2;
-  fmt::print(out, "  Table 2        paper original  paper filtered  measured raw    measured filtered\n");
-  fmt::print(out, "    mean         {:<15} {:<15} {:<15.6g} {:.6g}\n", "2.4899", "2.4899", t.raw_mean, t.filtered_mean);
-  fmt::print(out, "    covariance   {:<15} {:<15} {:<15.4e} {:.4e}\n", "3.2716e-07", "1.6352e-09", t.raw_covariance,
-             t.filtered_covariance);
-  fmt::print(out, "    variance     {:<15} {:<15} {:<15.4e} {:.4e}\n", "6.6358e-04", "3.6743e-05", t.raw_variance,
-             t.filtered_variance);
-  fmt::print(out, "    var. ratio   {:<31} {:.4g}\n", "18.06", t.filtered_variance > 0 ? t.raw_variance / t.filtered_variance : NAN);
-}
-
-void print_outcome(std::FILE* out, const RunOutcome& o) {
-  fmt::print(out, "\n{}  {}  run {}  ({} samples, {:.2f} s{}{})\n", status_word(o.status), o.scenario, o.run_id, o.samples,
-             o.duration_s, o.board.empty() ? "" : ", ", o.board);
-  if (!o.metrics.empty()) {
-    fmt::print(out, "  {:<28} {:>14}  {:<28} {:<10} {}\n", "criterion", "value", "95% interval", "limit", "verdict");
-    for (const auto& m : o.metrics) {
-      if (!m.pass) continue;
-      std::string ci;
-      if (m.detail.is_object() && m.detail.contains("ci"))
-        ci = fmt::format("[{}, {}]", fmt_value(m.detail["ci"][0].get<double>()), fmt_value(m.detail["ci"][1].get<double>()));
-      fmt::print(out, "  {:<28} {:>14}  {:<28} {:<10} {}\n", m.name, fmt_value(m.value), ci, m.limit_text,
-                 *m.pass ? "pass" : "FAIL");
-    }
-    print_table2(out, o);
-  }
-  if (!o.reason.empty()) fmt::print(out, "  reason: {}\n", o.reason);
-}
-
-std::string xml_escape(const std::string& s) {
-  std::string r;
-  for (char c : s) {
-    switch (c) {
-      case '&': r += "&amp;"; break;
-      case '<': r += "&lt;"; break;
-      case '>': r += "&gt;"; break;
-      case '"': r += "&quot;"; break;
-      case '\'': r += "&apos;"; break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20 && c != '\n' && c != '\t') r += ' ';
-        else r += c;
-    }
-  }
-  return r;
-}
-
-void write_junit(const std::string& path, const std::vector<RunOutcome>& outcomes) {
-  std::size_t failures = 0, errors = 0;
-  double total = 0;
-  for (const auto& o : outcomes) {
-    failures += o.status == RunOutcome::Status::Failed;
-    errors += o.status == RunOutcome::Status::Error;
-    total += o.duration_s;
-  }
-  std::string x = "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
-  x += fmt::format("<testsuites tests=\"{}\" failures=\"{}\" errors=\"{}\" time=\"{:.3f}\">\n", outcomes.size(), failures,
-                   errors, total);
-  x += fmt::format("  <testsuite name=\"rig\" tests=\"{}\" failures=\"{}\" errors=\"{}\" time=\"{:.3f}\">\n",
-                   outcomes.size(), failures, errors, total);
-  for (const auto& o : outcomes) {
-    x += fmt::format("    <testcase classname=\"rig.scenario\" name=\"{}\" time=\"{:.3f}\">\n", xml_escape(o.scenario),
-                     o.duration_s);
-    x += "      <properties>\n";
-    x += fmt::format("        <property name=\"run_id\" value=\"{}\"/>\n", o.run_id);
-    for (const auto& m : o.metrics)
-      x += fmt::format("        <property name=\"{}\" value=\"{}\"/>\n", xml_escape(m.name),
-                       std::isnan(m.value) ? std::string("nan") : fmt::format("{:.17g}", m.value));
-    x += "      </properties>\n";
-    if (o.status == RunOutcome::Status::Failed)
-      x += fmt::format("      <failure message=\"{}\">{}</failure>\n", xml_escape(o.reason), xml_escape(o.reason));
-    else if (o.status == RunOutcome::Status::Error)
-      x += fmt::format("      <error message=\"{}\">{}</error>\n", xml_escape(o.reason), xml_escape(o.reason));
-    x += "    </testcase>\n";
-  }
-  x += "  </testsuite>\n</testsuites>\n";
-  std::ofstream f(path, std::ios::binary | std::ios::trunc);
-  if (!f) throw rig::InputError(path, "cannot write JUnit file");
-  f << x;
-  if (!f.flush()) throw rig::InputError(path, "write failed");
-}
 
 // One progress line on a terminal: samples done, rate, ETA. Nothing when stderr is not a tty.
 class Progress {
@@ -177,9 +81,18 @@ int run_command(const RunOpts& o) {
   std::FILE* text = o.json ? stderr : stdout;  // --json keeps stdout for the one document
 
   std::vector<RunOutcome> outcomes(scenarios.size());
-  std::mutex print_mutex;
+  rig::core::ConsoleSink console(text);
+  rig::core::JUnitSink junit;
+  const unsigned jobs = std::max(1u, std::min<unsigned>(o.jobs, static_cast<unsigned>(scenarios.size())));
+  // One database connection per thread, opened here so a bad --db fails before any run.
+  std::vector<std::unique_ptr<rig::core::DatabaseSink>> databases;
+  for (unsigned j = 0; j < jobs; ++j)
+    databases.push_back(std::make_unique<rig::core::DatabaseSink>(ro.db_path, ro.operator_name, ro.rig_version));
   std::atomic<std::size_t> next{0};
-  auto worker = [&] {
+  auto worker = [&](rig::core::DatabaseSink* database) {
+    rig::core::RunEnvironment env;
+    env.sinks = {database, &console};  // the database first: the console shows the run id
+    if (!o.junit.empty()) env.sinks.push_back(&junit);
     for (std::size_t i; (i = next++) < scenarios.size();) {
       rig::core::RunOptions mine = ro;
       std::shared_ptr<Progress> progress;
@@ -187,17 +100,14 @@ int run_command(const RunOpts& o) {
         progress = std::make_shared<Progress>(scenarios[i].name);
         mine.progress = [progress](std::size_t d, std::size_t t) { progress->update(d, t); };
       }
-      outcomes[i] = rig::core::run_scenario(scenarios[i], mine);
-      std::lock_guard lock(print_mutex);
-      print_outcome(text, outcomes[i]);
+      outcomes[i] = rig::core::run_scenario(scenarios[i], mine, env);
     }
   };
-  const unsigned jobs = std::max(1u, std::min<unsigned>(o.jobs, static_cast<unsigned>(scenarios.size())));
   if (jobs == 1) {
-    worker();
+    worker(databases[0].get());
   } else {
     std::vector<std::thread> threads;
-    for (unsigned j = 0; j < jobs; ++j) threads.emplace_back(worker);
+    for (unsigned j = 0; j < jobs; ++j) threads.emplace_back(worker, databases[j].get());
     for (auto& t : threads) t.join();
   }
 
@@ -209,7 +119,7 @@ int run_command(const RunOpts& o) {
   }
   fmt::print(text, "\n{} scenario(s): {} passed, {} failed, {} error(s); results in {}\n", outcomes.size(), passed, failed,
              errors, o.db);
-  if (!o.junit.empty()) write_junit(o.junit, outcomes);
+  if (!o.junit.empty()) junit.write(o.junit);
   if (o.json) {
     nlohmann::json doc = {{"runs", nlohmann::json::array()}};
     for (const auto& oc : outcomes) {
@@ -217,6 +127,10 @@ int run_command(const RunOpts& o) {
       j["status"] = oc.json.is_null() ? "error" : j["status"];
       if (oc.status == RunOutcome::Status::Error) j["error"] = oc.reason;
       j["duration_s"] = oc.duration_s;
+      nlohmann::json phases = nlohmann::json::object();
+      for (const auto& p : oc.phase_times) phases[std::string(rig::core::to_string(p.phase))] = p.seconds;
+      j["phase_seconds"] = std::move(phases);
+      if (oc.status == RunOutcome::Status::Error && oc.failed_phase) j["failed_phase"] = rig::core::to_string(*oc.failed_phase);
       doc["runs"].push_back(j);
     }
     fmt::print("{}\n", doc.dump(2));

@@ -1,10 +1,12 @@
-// The harness's main job: one scenario, end to end. Builds the source, fits or loads the model,
-// designs the filter, configures the board over the link, streams, captures, runs the host
-// reference on the same input words, scores, and stores the run in the results database.
+// The harness's main job: one scenario, end to end, as the phases of rig/core/phases.hpp
+// (source -> calibrate -> plan -> connect -> stream -> score -> record). run_scenario() is their
+// orchestration; the transport and the result sinks (database, console, JUnit) are passed in, so
+// a run can be tested in-process (tests/core/test_run_inprocess.cpp: the emulator's board code
+// over a loopback transport).
 //
 // Blocking: run_scenario() blocks for the whole run; every wait inside is bounded by the
-// scenario's link timeouts. Threading: independent runs may execute on different threads (each
-// opens its own database connection and its own board transport).
+// scenario's link timeouts. Threading: independent runs may execute on different threads, each
+// with its own sinks (a database sink owns one connection) and its own board transport.
 #pragma once
 
 #include <cstdint>
@@ -16,6 +18,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "rig/core/phases.hpp"
 #include "rig/core/scenario.hpp"
 #include "rig/db/results_db.hpp"
 
@@ -23,7 +26,7 @@ namespace rig::core {
 
 struct RunOptions {
   std::optional<std::string> port;    // overrides the scenario's [link] port
-  std::string db_path = rig::db::kDefaultDbPath;
+  std::string db_path = rig::db::kDefaultDbPath;  // the convenience run_scenario() only
   std::string operator_name;          // default: $USER
   std::string rig_version;
   std::string emulator_path;          // default: vc33-emu next to the rig executable
@@ -32,29 +35,70 @@ struct RunOptions {
   std::function<void(std::size_t, std::size_t)> progress;
 };
 
-// The paper's Table 2 figures, as measured (raw = the input words the board received).
-struct Table2 {
-  double raw_mean = 0, filtered_mean = 0;
-  double raw_covariance = 0, filtered_covariance = 0;  // lag-1 autocovariance
-  double raw_variance = 0, filtered_variance = 0;
+struct PhaseTime {
+  Phase phase;
+  double seconds = 0.0;
 };
 
 struct RunOutcome {
   std::string scenario;
   std::filesystem::path file;
-  std::int64_t run_id = 0;            // 0 when the run could not even be recorded
+  std::int64_t run_id = 0;            // set by the database sink; 0 when not recorded
   enum class Status { Passed, Failed, Error } status = Status::Error;
-  std::string reason;                 // failed criteria, or the error
+  std::string reason;                 // failed criteria, or "PHASE: error"
+  std::optional<Phase> failed_phase;  // Error: where
+  drivers::ErrorKind error_kind = drivers::ErrorKind::none;  // Error in connect/stream: the drivers' kind
   std::vector<rig::db::Metric> metrics;
+  std::vector<rig::db::CriterionRecord> criteria;
   Table2 table2;
   double duration_s = 0;
   std::size_t samples = 0;
+  std::string port;                   // the port the run used (--port or the scenario's)
   std::string board;                  // one line: id, firmware, float format
-  nlohmann::json json;                // the stored run, shape of rig/db/run_json.hpp
+  std::string signal_unit;
+  nlohmann::json segments;            // the held-out split (Segments::to_json), null before calibrate
+  std::vector<PhaseTime> phase_times; // each phase that ran, in order
+  std::vector<std::string> notes;     // the scenario's notes (retired keys)
+  nlohmann::json json;                // the stored run, shape of rig/db/run_json.hpp (database sink)
 };
 
-// Never throws for a failing board or link: those end as Status::Error with the reason, and the
-// stored run is 'aborted'. Throws rig::InputError only when the database cannot be opened.
+// The bulk of a finished run that only a store needs.
+struct RunArtifacts {
+  std::vector<rig::db::Stream> streams;  // raw (input words), board (output words), reference
+  nlohmann::json link_stats;             // null for none
+};
+
+// Known when the board has answered and been configured, before the first sample moves.
+struct RunStart {
+  std::string port;
+  drivers::BoardInfo board;
+};
+
+// Where a run's result goes. begin() is called once the board is configured (not at all when an
+// earlier phase failed), finish() once per run, after scoring or any failure. Sinks are called in
+// the order given; one may complete the outcome for the next (the database sink sets run_id and
+// json), and a sink that throws turns the outcome into an Error of phase "record".
+class RunSink {
+ public:
+  virtual ~RunSink() = default;
+  virtual void begin(const Scenario& scenario, const RunStart& start) {
+    (void)scenario;
+    (void)start;
+  }
+  virtual void finish(const Scenario& scenario, RunOutcome& outcome, const RunArtifacts& artifacts) = 0;
+};
+
+struct RunEnvironment {
+  TransportFactory open_transport;  // empty: drivers::open_transport
+  std::vector<RunSink*> sinks;      // not owned; put the database sink first
+};
+
+// Never throws for a failing source, board or link: those end as Status::Error with the phase and
+// reason. Exceptions of a sink end the same way (phase record).
+RunOutcome run_scenario(const Scenario& scenario, const RunOptions& options, const RunEnvironment& env);
+
+// The same with a database sink at options.db_path and the default transport. Throws
+// rig::InputError when the database cannot be opened.
 RunOutcome run_scenario(const Scenario& scenario, const RunOptions& options);
 
 // Exit code for a set of outcomes: 0 all passed, 1 some failed, 2 any error.

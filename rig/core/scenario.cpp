@@ -3,6 +3,7 @@
 #include "rig/core/scenario.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <fstream>
 #include <set>
@@ -11,6 +12,7 @@
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include "rig/db/results_db.hpp"
 #include "rig/support/errors.hpp"
 #include "rig/support/sha256.hpp"
 
@@ -158,8 +160,21 @@ fs::path resolve_path(const std::string& value, const fs::path& scenario_file, c
   return scenario_file.parent_path() / p;
 }
 
+// A unit is written into reports, CSV headers and the database: short, printable, no spaces.
+std::string read_unit(TableReader& r) {
+  auto u = r.string("unit");
+  if (!u) return kDefaultSignalUnit;
+  if (u->empty() || u->size() > 24) r.fail(r.find("unit"), "unit", "expected a unit of 1 to 24 characters, e.g. \"deg/s\"");
+  for (char c : *u)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || std::string_view("/*^()._-").find(c) != std::string_view::npos))
+      r.fail(r.find("unit"), "unit",
+             fmt::format("\"{}\": a unit may hold letters, digits and / * ^ ( ) . _ - only (e.g. \"deg/s\", \"mV\")", *u));
+  return *u;
+}
+
 SourceSpec read_source(TableReader& r, const fs::path& file, const fs::path& shared_dir) {
   SourceSpec s;
+  s.unit = read_unit(r);
   std::string kind = r.one_of("kind", "", {"synth", "replay"});
   if (kind.empty()) r.fail(nullptr, "kind", "required: \"synth\" or \"replay\"");
   s.kind = kind == "synth" ? SourceSpec::Kind::Synth : SourceSpec::Kind::Replay;
@@ -303,26 +318,100 @@ LinkSpec read_link(TableReader& r, const fs::path& file) {
   return l;
 }
 
+CalibrationSpec read_calibration(TableReader& r) {
+  CalibrationSpec c;
+  c.line = 0;
+  const char* given = nullptr;
+  for (const char* key : {"fraction", "seconds", "samples"}) {
+    if (!r.find(key)) continue;
+    if (given) r.fail(r.find(key), key, fmt::format("give one of fraction, seconds or samples (also given: {})", given));
+    given = key;
+  }
+  if (!given) {
+    r.reject_unknown();
+    return c;  // the default: the first 20 %
+  }
+  c.line = static_cast<int>(line_of(*r.find(given)));
+  const std::string key = given;
+  if (key == "fraction") {
+    c.rule = CalibrationSpec::Rule::Fraction;
+    c.value = *r.number(key);
+    if (!(c.value > 0 && c.value < 1)) r.fail(r.find(key), key, fmt::format("must be in (0, 1), got {}", c.value));
+  } else if (key == "seconds") {
+    c.rule = CalibrationSpec::Rule::Seconds;
+    c.value = *r.number(key);
+    if (!(c.value > 0)) r.fail(r.find(key), key, fmt::format("must be > 0, got {}", c.value));
+  } else {
+    c.rule = CalibrationSpec::Rule::Samples;
+    c.value = static_cast<double>(r.integer_at_least(key, 0, 1));
+  }
+  r.reject_unknown();
+  return c;
+}
+
+ScoringSpec read_scoring(TableReader& r) {
+  ScoringSpec s;
+  if (r.find("settle_s")) s.settle_s = r.non_negative("settle_s", 0.0);
+  r.reject_unknown();
+  return s;
+}
+
+// [acceptance]: every key comes from the metric registry; the keys of one metric make one
+// criterion (lower + upper = within), so no limit can replace another.
+std::vector<Criterion> read_acceptance(TableReader& ar, std::vector<std::string>& notes, const fs::path& file) {
+  std::vector<Criterion> out;
+  for (const auto& m : metric_registry()) {
+    std::optional<double> lower, upper, equal;
+    Criterion c;
+    c.metric = std::string(m.name);
+    for (const auto& k : m.keys) {
+      const std::string key(k.key);
+      auto v = ar.number(key);
+      if (!v) continue;
+      if (m.limit_non_negative && *v < 0) ar.fail(ar.find(key), key, fmt::format("limit must be >= 0, got {}", *v));
+      if (c.keys.empty()) c.line = static_cast<int>(line_of(*ar.find(key)));
+      c.keys.push_back(key);
+      (k.bound == Bound::lower ? lower : k.bound == Bound::upper ? upper : equal) = *v;
+    }
+    if (c.keys.empty()) continue;
+    if (equal && (lower || upper))
+      ar.fail(ar.find(c.keys.back()), c.keys.back(),
+              fmt::format("{} states an exact value; it cannot be combined with {}", c.keys.front(), c.keys.back()));
+    if (equal) {
+      c.comparator = Comparator::equal;
+      c.lower = c.upper = *equal;
+    } else if (lower && upper) {
+      if (*lower > *upper)
+        ar.fail(ar.find(c.keys.back()), c.keys.back(),
+                fmt::format("the upper limit {} is below the lower limit {} ({})", *upper, *lower, c.keys.front()));
+      c.comparator = Comparator::within;
+      c.lower = *lower;
+      c.upper = *upper;
+    } else if (lower) {
+      c.comparator = Comparator::at_least;
+      c.lower = *lower;
+    } else {
+      c.comparator = Comparator::at_most;
+      c.upper = *upper;
+    }
+    out.push_back(std::move(c));
+  }
+  for (const auto& retired : retired_acceptance_keys()) {
+    const std::string key(retired.key);
+    if (const toml::node* n = ar.find(key)) {
+      if (!n->is_integer() && !n->is_floating_point()) ar.fail(n, key, "expected a number");
+      notes.push_back(fmt::format("{}:{}: acceptance.{}: {}", file.string(), line_of(*n), key, retired.note));
+    }
+  }
+  return out;
+}
+
 }  // namespace
 
-const std::vector<AcceptanceKey>& acceptance_keys() {
-  using Op = Criterion::Op;
-  static const std::vector<AcceptanceKey> keys = {
-      {"variance_reduction_min", "variance_reduction", Op::AtLeast, true},
-      {"mean_shift_max", "mean_shift_abs", Op::AtMost, true},
-      {"mean_shift_sigma_max", "mean_shift_sigma", Op::AtMost, true},
-      {"reference_deviation_max", "max_reference_deviation", Op::AtMost, true},
-      {"reference_rms_max", "rms_reference_deviation", Op::AtMost, true},
-      {"modelled_mismatch_max", "modelled_mismatch", Op::AtMost, true},
-      {"tracking_error_max", "tracking_error_rms", Op::AtMost, true},
-      {"tracking_delay_max_s", "tracking_delay_s", Op::AtMost, true},
-      {"tracking_gain_min", "tracking_gain", Op::AtLeast, true},
-      {"tracking_gain_max", "tracking_gain", Op::AtMost, true},
-      {"link_errors_max", "link_unrecovered_errors", Op::AtMost, true},
-      {"cycles_per_sample_max", "cycles_per_sample", Op::AtMost, true},
-      {"samples_per_second_min", "link_samples_per_second", Op::AtLeast, true},
-  };
-  return keys;
+std::string limit_text(const Criterion& c) {
+  const bool has_lower = c.comparator != Comparator::at_most, has_upper = c.comparator != Comparator::at_least;
+  return rig::db::format_limits(std::string(to_string(c.comparator)), has_lower ? std::optional(c.lower) : std::nullopt,
+                                has_upper ? std::optional(c.upper) : std::nullopt);
 }
 
 Scenario parse_scenario(const std::string& text, const fs::path& file, const fs::path& shared_dir) {
@@ -366,16 +455,19 @@ Scenario parse_scenario(const std::string& text, const fs::path& file, const fs:
     s.link = read_link(lr, file);
   }
 
+  if (const toml::table* cal = r.table("calibration")) {
+    TableReader cr(*cal, "calibration", file);
+    s.calibration = read_calibration(cr);
+  }
+  if (const toml::table* scoring = r.table("scoring")) {
+    TableReader sr2(*scoring, "scoring", file);
+    s.scoring = read_scoring(sr2);
+  }
+
   const toml::table* acc = r.table("acceptance");
   if (!acc) r.fail(nullptr, "acceptance", "required table [acceptance] is missing (a run needs criteria)");
   TableReader ar(*acc, "acceptance", file);
-  for (const auto& key : acceptance_keys()) {
-    auto v = ar.number(key.key);
-    if (!v) continue;
-    if (key.non_negative && *v < 0)
-      ar.fail(ar.find(key.key), key.key, fmt::format("limit must be >= 0, got {}", *v));
-    s.acceptance.push_back({key.metric, key.op, *v, static_cast<int>(line_of(*ar.find(key.key)))});
-  }
+  s.acceptance = read_acceptance(ar, s.notes, file);
   ar.reject_unknown();
   if (s.acceptance.empty()) ar.fail(nullptr, "acceptance", "states no criterion");
   r.reject_unknown();

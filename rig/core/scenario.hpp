@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "rig/core/metric_registry.hpp"
+
 namespace rig::core {
 
 struct SignalSpec {
@@ -37,6 +39,23 @@ struct SourceSpec {
   std::string column;                 // CSV column (index or header name); empty = first value column
   std::string format = "csv";         // csv | f32 | f64
   std::size_t offset = 0;             // replay: skip this many samples first
+  std::string unit = kDefaultSignalUnit;  // the signal's unit; every metric's unit follows from it
+};
+
+// The held-out split: the first part of the record is the calibration segment (bias, trend,
+// model fit, Q and R are estimated there and nowhere else), the rest is scored. The board filters
+// the whole record; the calibration segment is where it converges.
+struct CalibrationSpec {
+  enum class Rule { Fraction, Seconds, Samples };
+  Rule rule = Rule::Fraction;
+  double value = 0.2;                 // fraction of the record, seconds, or samples
+  int line = 0;
+};
+
+struct ScoringSpec {
+  // Quiet part of the scored segment: no rate signal active and this long after one ends.
+  // Unset: the filter's own settling time (its steady-state impulse response below 1e-3).
+  std::optional<double> settle_s;
 };
 
 struct FilterSpec {
@@ -76,12 +95,15 @@ struct LinkSpec {
   std::optional<FaultSpec> faults;
 };
 
-// A limit on one metric. Every limit a scenario states becomes a criterion of the run.
+// A limit on one metric: (metric, comparator, limits). The keys that limit one metric (e.g.
+// tracking_gain_min and tracking_gain_max) make ONE criterion, so no limit can hide another.
 struct Criterion {
-  std::string metric;                 // metric name, docs/metrics.md
-  enum class Op { AtLeast, AtMost } op = Op::AtLeast;
-  double limit = 0.0;
-  int line = 0;                       // where it was stated, for messages
+  std::string metric;                 // a name in the metric registry
+  Comparator comparator = Comparator::at_least;
+  double lower = 0.0;                 // at_least, within: the lower limit; equal: the value
+  double upper = 0.0;                 // at_most, within: the upper limit; equal: the value
+  std::vector<std::string> keys;      // the acceptance keys that stated it
+  int line = 0;                       // where it was stated (first key), for messages
 };
 
 struct Scenario {
@@ -94,7 +116,10 @@ struct Scenario {
   std::vector<SignalSpec> signals;
   FilterSpec filter;
   LinkSpec link;
-  std::vector<Criterion> acceptance;
+  CalibrationSpec calibration;
+  ScoringSpec scoring;
+  std::vector<Criterion> acceptance;  // in registry order
+  std::vector<std::string> notes;     // "file:line: key: ..." for retired keys; printed, not fatal
 };
 
 // Loads and validates one scenario file. Throws rig::InputError (file, line, key, reason).
@@ -107,13 +132,7 @@ Scenario parse_scenario(const std::string& text, const std::filesystem::path& fi
 // Scenario files under a directory (*.toml, sorted by name; not recursive), or the file itself.
 std::vector<std::filesystem::path> expand_scenario_paths(const std::vector<std::filesystem::path>& args);
 
-// The acceptance keys a scenario may use, with the metric and direction each limits.
-struct AcceptanceKey {
-  const char* key;
-  const char* metric;
-  Criterion::Op op;
-  bool non_negative;   // the limit itself must be >= 0
-};
-const std::vector<AcceptanceKey>& acceptance_keys();
+// The text of a criterion's limits, e.g. ">= 0.9", "within [0.9, 1.1]", "== 0".
+std::string limit_text(const Criterion& c);
 
 }  // namespace rig::core

@@ -19,6 +19,8 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "rig/db/results_db.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -93,16 +95,33 @@ TEST_F(RunCli, PaperScenarioPassesStoresAndPrintsJson) {
   for (const auto& m : run0["metrics"]) names.insert(m["name"].get<std::string>());
   for (const char* needed : {"variance_reduction", "mean_shift", "max_reference_deviation", "raw_arw", "link_crc_errors"})
     EXPECT_TRUE(names.count(needed)) << needed;
-  for (const auto& m : run0["metrics"])
-    if (m["name"] == "variance_reduction") {
-      EXPECT_GE(m["value"].get<double>(), 10.0);
-      EXPECT_EQ(m["pass"], true);
-      EXPECT_EQ(m["limit"], ">= 10");
+  bool judged = false;
+  for (const auto& c : run0["criteria"])
+    if (c["metric"] == "variance_reduction") {
+      judged = true;
+      EXPECT_GE(c["value"].get<double>(), 10.0);
+      EXPECT_EQ(c["pass"], true);
+      EXPECT_EQ(c["limit"], ">= 10");
+      EXPECT_EQ(c["unit"], "1");
     }
+  EXPECT_TRUE(judged);
+  for (const auto& m : run0["metrics"]) {
+    if (m["name"] == "raw_variance") EXPECT_EQ(m["unit"], "(deg/s)^2");
+    if (m["name"] == "raw_arw") EXPECT_EQ(m["unit"], "deg/sqrt(h)");
+    if (m["name"] == "cycles_per_sample") EXPECT_EQ(m["unit"], "cycles");
+    EXPECT_NE(m["unit"], "units") << m["name"];
+  }
+  EXPECT_EQ(run0["signal_unit"], "deg/s");
+  // The held-out split: the first 20 % calibrates, the rest is scored.
+  EXPECT_EQ(run0["segments"]["calibration"]["samples"], 20000);
+  EXPECT_EQ(run0["segments"]["scored"]["first"], 20000);
+  EXPECT_EQ(run0["segments"]["scored"]["samples"], 80000);
+  EXPECT_EQ(run0["phase_seconds"].size(), 7u) << run0["phase_seconds"].dump();
   // The verdict table with the paper's figures went to stderr (stdout is the JSON).
   std::string err = slurp(dir_ / "err");
   EXPECT_NE(err.find("PASSED  paper"), std::string::npos) << err;
   EXPECT_NE(err.find("6.6358e-04"), std::string::npos) << err;  // Table 2 beside the measurement
+  EXPECT_NE(err.find("held out: calibration samples 0-19999"), std::string::npos) << err;
 
   // What was stored comes back out: 1e5 raw samples, the board's output.
   Cmd e = run(std::string(RIG_BINARY) + " export " + run0["id"].dump() + " --stream board --db " + db_ + " --out " +
@@ -126,6 +145,63 @@ TEST_F(RunCli, FailedCriterionExitsOneAndSaysWhich) {
   EXPECT_NE(xml.find("<property name=\"variance_reduction\""), std::string::npos) << xml;
 }
 
+// Issue #9's acceptance bug: a criterion limited on two sides, failing on one. Every view of the
+// stored run must say what the CLI says: the row (pass = 0), `rig show`, `rig runs`, the report
+// banner and the trend report.
+TEST_F(RunCli, TwoSidedCriterionFailingOneSideFailsEverywhere) {
+  fs::path p = dir_ / "gain.toml";
+  std::ofstream(p) << "name = \"gain\"\n[source]\nkind = \"synth\"\nmodel = \"paper\"\nsamples = 4000\nseed = 7\n"
+                      "bias = 2.4899\n[[signals]]\nkind = \"step\"\nstart_s = 12.0\namplitude = 0.05\n"
+                      "[filter]\nform = \"paper\"\nmodel = \"paper\"\nr_over_q = 1.0\n"
+                      "[acceptance]\ntracking_gain_min = 0.995\ntracking_gain_max = 1.1\nreference_deviation_max = 1e-5\n";
+  Cmd r = run(rig("run " + p.string() + " --db " + db_ + " 2>&1"));
+  ASSERT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("FAILED  gain"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("within [0.995, 1.1]"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("1 of 2 criteria passed"), std::string::npos) << r.out;
+
+  {
+    auto db = rig::db::ResultsDb::open(db_);
+    const auto criteria = db.get_criteria(1);
+    ASSERT_EQ(criteria.size(), 2u);
+    const auto& gain = criteria[0].metric == "tracking_gain" ? criteria[0] : criteria[1];
+    EXPECT_EQ(gain.comparison, "within");
+    EXPECT_FALSE(gain.pass);
+    EXPECT_LT(gain.value, 0.995);
+    EXPECT_EQ(gain.keys, "tracking_gain_min, tracking_gain_max");
+    EXPECT_EQ(db.get_run(1)->status, rig::db::RunStatus::kFailed);
+  }
+  Cmd show = run(std::string(RIG_BINARY) + " show 1 --db " + db_);
+  EXPECT_NE(show.out.find("criteria: 1 of 2 passed"), std::string::npos) << show.out;
+  EXPECT_NE(show.out.find("FAIL"), std::string::npos) << show.out;
+  Cmd runs = run(std::string(RIG_BINARY) + " runs --db " + db_);
+  EXPECT_NE(runs.out.find("failed"), std::string::npos) << runs.out;
+  EXPECT_NE(runs.out.find("1/2"), std::string::npos) << runs.out;
+  ASSERT_EQ(run(std::string(RIG_BINARY) + " report 1 --db " + db_ + " --out " + (dir_ / "r.html").string()).code, 0);
+  const std::string page = slurp(dir_ / "r.html");
+  EXPECT_NE(page.find("<div class=\"word\">FAILED</div>"), std::string::npos);
+  EXPECT_NE(page.find("1 of 2 acceptance criteria passed"), std::string::npos);
+  ASSERT_EQ(run(std::string(RIG_BINARY) + " report --trend --db " + db_ + " --out " + (dir_ / "t.html").string()).code, 0);
+  const std::string trend = slurp(dir_ / "t.html");
+  EXPECT_NE(trend.find("<td class=\"num\">within [0.995, 1.1]</td>"), std::string::npos)
+      << "the trend's first-crossings table misses the failing two-sided criterion";
+}
+
+TEST_F(RunCli, SignalInsideTheCalibrationSegmentIsAnError) {
+  fs::path p = dir_ / "early.toml";
+  std::ofstream(p) << "name = \"early\"\n[source]\nkind = \"synth\"\nsamples = 4000\nseed = 7\n"
+                      "[[signals]]\nkind = \"step\"\nstart_s = 5.0\namplitude = 0.05\n"
+                      "[filter]\nform = \"paper\"\nmodel = \"paper\"\nr_over_q = 1.0\n"
+                      "[acceptance]\ntracking_gain_min = 0.9\n";
+  Cmd r = run(rig("run " + p.string() + " --db " + db_ + " 2>&1"));
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("calibrate: "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("signals[0] starts at 5 s, inside the calibration segment [0, 8 s)"), std::string::npos) << r.out;
+  auto db = rig::db::ResultsDb::open(db_);
+  EXPECT_EQ(db.get_run(1)->status, rig::db::RunStatus::kAborted);
+  EXPECT_EQ(db.get_run(1)->failed_phase, "calibrate");
+}
+
 TEST_F(RunCli, BadScenarioExitsTwoNamingFileLineKey) {
   fs::path p = dir_ / "bad.toml";
   std::ofstream(p) << "name = \"b\"\n[source]\nkind = \"synth\"\nsamples = 1000\nseed = 1\nbais = 2.0\n";
@@ -145,6 +221,8 @@ TEST_F(RunCli, MissingPortExitsTwoAndRecordsAbortedRun) {
   auto doc = nlohmann::json::parse(l.out);
   ASSERT_EQ(doc["runs"].size(), 1u);
   EXPECT_EQ(doc["runs"][0]["status"], "aborted");
+  EXPECT_EQ(doc["runs"][0]["failed_phase"], "connect");
+  EXPECT_EQ(doc["runs"][0]["error_kind"], "not_found");
 }
 
 // The link-faults guarantee on a reduced length: 1 % corrupted bytes, 1 % dropped frames and a

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <string>
 
+#include "rig/core/metric_registry.hpp"
 #include "rig/core/scenario.hpp"
 #include "rig/support/errors.hpp"
 
@@ -69,8 +70,8 @@ TEST(Scenario, PaperScenarioStatesThePapersCriteria) {
   for (const auto& c : s.acceptance)
     if (c.metric == "variance_reduction") {
       has_vr = true;
-      EXPECT_EQ(c.op, rig::core::Criterion::Op::AtLeast);
-      EXPECT_DOUBLE_EQ(c.limit, 10.0);
+      EXPECT_EQ(c.comparator, rig::core::Comparator::at_least);
+      EXPECT_DOUBLE_EQ(c.lower, 10.0);
     }
   EXPECT_TRUE(has_vr);
 }
@@ -137,4 +138,64 @@ TEST(Scenario, SharedPrefixResolvesReplayPath) {
                        "kind = \"replay\"\nfile = \"$SHARED/data/x.csv\"");
   Scenario s = parse_scenario(t, "/a/b/t.toml", "/sh");
   EXPECT_EQ(s.source.file, fs::path("/sh/data/x.csv"));
+}
+
+TEST(Scenario, TwoSidedLimitsAreOneWithinCriterion) {
+  Scenario s = parse_scenario(with("variance_reduction_min = 2.0", "tracking_gain_max = 1.1\ntracking_gain_min = 0.995"),
+                              "t.toml");
+  ASSERT_EQ(s.acceptance.size(), 1u);
+  const auto& c = s.acceptance[0];
+  EXPECT_EQ(c.metric, "tracking_gain");
+  EXPECT_EQ(c.comparator, rig::core::Comparator::within);
+  EXPECT_DOUBLE_EQ(c.lower, 0.995);
+  EXPECT_DOUBLE_EQ(c.upper, 1.1);
+  EXPECT_EQ(c.keys, (std::vector<std::string>{"tracking_gain_min", "tracking_gain_max"}));
+  EXPECT_EQ(rig::core::limit_text(c), "within [0.995, 1.1]");
+  expect_error(with("variance_reduction_min = 2.0", "tracking_gain_min = 1.2\ntracking_gain_max = 1.1"),
+               {"acceptance.tracking_gain_max", "below the lower limit 1.2"});
+}
+
+TEST(Scenario, EqualityCriterionStandsAlone) {
+  Scenario s = parse_scenario(with("variance_reduction_min = 2.0", "numeric_fault_flags_equals = 0"), "t.toml");
+  ASSERT_EQ(s.acceptance.size(), 1u);
+  EXPECT_EQ(s.acceptance[0].comparator, rig::core::Comparator::equal);
+  EXPECT_EQ(rig::core::limit_text(s.acceptance[0]), "== 0");
+}
+
+TEST(Scenario, EveryRegistryKeyLoadsAndNoOtherDoes) {
+  for (const auto& m : rig::core::metric_registry())
+    for (const auto& k : m.keys) {
+      Scenario s = parse_scenario(with("variance_reduction_min = 2.0", std::string(k.key) + " = 1"), "t.toml");
+      ASSERT_EQ(s.acceptance.size(), 1u) << k.key;
+      EXPECT_EQ(s.acceptance[0].metric, m.name) << k.key;
+    }
+  expect_error(with("variance_reduction_min = 2.0", "link_unrecovered_errors_max = 0"),
+               {"acceptance.link_unrecovered_errors_max", "unknown key"});
+}
+
+TEST(Scenario, RetiredLinkErrorsKeyLoadsWithANote) {
+  Scenario s = parse_scenario(std::string(kValid) + "link_errors_max = 0\n", "t.toml");
+  ASSERT_EQ(s.acceptance.size(), 1u);  // it states no criterion
+  ASSERT_EQ(s.notes.size(), 1u);
+  EXPECT_NE(s.notes[0].find("t.toml:12: acceptance.link_errors_max: retired"), std::string::npos) << s.notes[0];
+  EXPECT_NE(s.notes[0].find("board_resets_max"), std::string::npos) << s.notes[0];
+  // Alone it leaves the scenario without a criterion.
+  expect_error(with("variance_reduction_min = 2.0", "link_errors_max = 0"), {"acceptance", "no criterion"});
+}
+
+TEST(Scenario, SignalUnitAndCalibrationSplit) {
+  Scenario d = parse_scenario(kValid, "t.toml");
+  EXPECT_EQ(d.source.unit, "deg/s");
+  EXPECT_EQ(d.calibration.rule, rig::core::CalibrationSpec::Rule::Fraction);
+  EXPECT_DOUBLE_EQ(d.calibration.value, 0.2);
+  Scenario s = parse_scenario(with("seed = 3", "seed = 3\nunit = \"rad/s\"") + "[calibration]\nseconds = 90\n", "t.toml");
+  EXPECT_EQ(s.source.unit, "rad/s");
+  EXPECT_EQ(s.calibration.rule, rig::core::CalibrationSpec::Rule::Seconds);
+  EXPECT_DOUBLE_EQ(s.calibration.value, 90.0);
+  expect_error(std::string(kValid) + "[calibration]\nfraction = 1.5\n", {"calibration.fraction", "(0, 1)"});
+  expect_error(std::string(kValid) + "[calibration]\nfraction = 0.2\nsamples = 100\n",
+               {"calibration.samples", "one of fraction, seconds or samples"});
+  expect_error(std::string(kValid) + "[calibration]\nsamples = 1.5\n", {"calibration.samples", "integer"});
+  expect_error(with("seed = 3", "seed = 3\nunit = \"deg per s\""), {"source.unit", "letters, digits"});
+  expect_error(std::string(kValid) + "[scoring]\nsettle_s = -1\n", {"scoring.settle_s", ">= 0"});
 }

@@ -70,18 +70,26 @@ Streams make_streams(std::size_t n, std::uint64_t seed, double step_at = -1.0) {
   return s;
 }
 
-Metric metric(std::string name, double value, std::string unit, std::optional<bool> pass = std::nullopt,
-              std::string cmp = "", std::optional<double> limit = std::nullopt, nlohmann::json detail = nullptr) {
+Metric metric(std::string name, double value, std::string unit, nlohmann::json detail = nullptr) {
   Metric m;
   m.name = std::move(name);
   m.value = value;
   m.unit = std::move(unit);
-  m.pass = pass;
-  m.comparison = cmp;
-  m.limit_value = limit;
-  if (limit) m.limit_text = fmt::format("{} {:g}", cmp, *limit);
   m.detail = std::move(detail);
   return m;
+}
+
+CriterionRecord criterion(std::string metric, std::string cmp, std::optional<double> lower, std::optional<double> upper,
+                          double value, std::string unit) {
+  CriterionRecord c;
+  c.metric = std::move(metric);
+  c.comparison = std::move(cmp);
+  c.lower = lower;
+  c.upper = upper;
+  c.value = value;
+  c.unit = std::move(unit);
+  c.pass = (!lower || value >= *lower) && (!upper || value <= *upper);
+  return c;
 }
 
 double mean(const std::vector<double>& v) {
@@ -109,23 +117,48 @@ std::int64_t add_run(ResultsDb& db, const std::string& scenario, const std::stri
   info.port = "emu";
   info.seed = 20070601;
   const auto id = db.begin_run(info);
-  std::vector<Metric> ms;
-  ms.push_back(metric("variance_reduction", vr, "ratio", vr >= 10.0, ">=", 10.0,
-                      {{"ci", {vr * 0.9, vr * 1.1}}, {"confidence", 0.95}}));
-  ms.push_back(metric("mean_shift_abs", 1.2e-5, "units", true, "<=", 5e-5));
-  ms.push_back(metric("raw_mean", mean(s.raw), "units"));
-  ms.push_back(metric("raw_variance", var(s.raw), "units^2"));
-  ms.push_back(metric("raw_covariance", 3.1e-7, "units^2"));
-  ms.push_back(metric("filtered_mean", mean(s.board), "units"));
-  ms.push_back(metric("filtered_variance", var(s.board), "units^2"));
-  ms.push_back(metric("filtered_covariance", 1.7e-9, "units^2"));
-  ms.push_back(metric("model_loglik", std::nan(""), ""));
-  if (rate) ms.push_back(metric("tracking_delay_s", 0.2, "s", true, "<=", 0.5));
-  std::vector<Stream> streams = {Stream::from_doubles(StreamKind::kRaw, 100.0, s.raw),
-                                 Stream::from_doubles(StreamKind::kBoard, 100.0, s.board, StreamEncoding::kF32),
-                                 Stream::from_doubles(StreamKind::kReference, 100.0, s.ref)};
-  db.finish_run(id, status, reason, static_cast<std::int64_t>(s.raw.size()), ms, streams,
-                {{"frames_sent", 157}, {"crc_errors", 0}, {"note", "<i>from board</i>"}});
+  RunResult r;
+  r.status = status;
+  r.reason = reason;
+  r.sample_count = static_cast<std::int64_t>(s.raw.size());
+  r.signal_unit = "deg/s";
+  auto& ms = r.metrics;
+  ms.push_back(metric("variance_reduction", vr, "1", {{"ci", {vr * 0.9, vr * 1.1}}, {"confidence", 0.95}}));
+  ms.push_back(metric("mean_shift_abs", 1.2e-5, "deg/s"));
+  ms.push_back(metric("raw_mean", mean(s.raw), "deg/s"));
+  ms.push_back(metric("raw_variance", var(s.raw), "(deg/s)^2"));
+  ms.push_back(metric("raw_covariance", 3.1e-7, "(deg/s)^2"));
+  ms.push_back(metric("filtered_mean", mean(s.board), "deg/s"));
+  ms.push_back(metric("filtered_variance", var(s.board), "(deg/s)^2"));
+  ms.push_back(metric("filtered_covariance", 1.7e-9, "(deg/s)^2"));
+  ms.push_back(metric("model_loglik", std::nan(""), "nats"));
+  r.criteria.push_back(criterion("variance_reduction", ">=", 10.0, std::nullopt, vr, "1"));
+  r.criteria.push_back(criterion("mean_shift_abs", "<=", std::nullopt, 5e-5, 1.2e-5, "deg/s"));
+  if (rate) {
+    ms.push_back(metric("tracking_delay_s", 0.2, "s"));
+    r.criteria.push_back(criterion("tracking_delay_s", "<=", std::nullopt, 0.5, 0.2, "s"));
+  }
+  r.streams = {Stream::from_doubles(StreamKind::kRaw, 100.0, s.raw),
+               Stream::from_doubles(StreamKind::kBoard, 100.0, s.board, StreamEncoding::kF32),
+               Stream::from_doubles(StreamKind::kReference, 100.0, s.ref)};
+  r.link_stats = {{"frames_sent", 157}, {"crc_errors", 0}, {"note", "<i>from board</i>"}};
+  db.finish_run(id, r);
+  return id;
+}
+
+// A run judged only on a two-sided gain criterion (and the reference deviation).
+std::int64_t add_gain_run(ResultsDb& db, double gain) {
+  const auto sc = db.upsert_scenario("gain", "scenarios/gain.toml", "name = \"gain\"\n");
+  RunInfo info;
+  info.scenario_ref = sc;
+  const auto id = db.begin_run(info);
+  RunResult r;
+  r.metrics = {metric("tracking_gain", gain, "1"), metric("max_reference_deviation", 2.4e-7, "deg/s")};
+  r.criteria = {criterion("tracking_gain", "within", 0.995, 1.1, gain, "1"),
+                criterion("max_reference_deviation", "<=", std::nullopt, 1e-5, 2.4e-7, "deg/s")};
+  r.status = r.criteria[0].pass ? RunStatus::kPassed : RunStatus::kFailed;
+  r.reason = r.criteria[0].pass ? "" : fmt::format("tracking_gain = {} 1, limit within [0.995, 1.1]", gain);
+  db.finish_run(id, r);
   return id;
 }
 
@@ -260,6 +293,8 @@ class ReportTest : public ::testing::Test {
       trend_runs_.push_back(add_run(db, "nightly-paper", kPaperToml, make_streams(2000, 10 + i), vrs[i],
                                     vrs[i] >= 10 ? RunStatus::kPassed : RunStatus::kFailed,
                                     vrs[i] >= 10 ? "" : "variance_reduction below 10"));
+    gain_runs_.push_back(add_gain_run(db, 1.02));
+    gain_runs_.push_back(add_gain_run(db, 0.988278));  // below the lower side only
   }
   static void TearDownTestSuite() {
     std::error_code ec;
@@ -275,11 +310,11 @@ class ReportTest : public ::testing::Test {
 
   static fs::path* dir_;
   static std::int64_t pass_run_, evil_run_, rate_run_;
-  static std::vector<std::int64_t> trend_runs_;
+  static std::vector<std::int64_t> trend_runs_, gain_runs_;
 };
 fs::path* ReportTest::dir_ = nullptr;
 std::int64_t ReportTest::pass_run_ = 0, ReportTest::evil_run_ = 0, ReportTest::rate_run_ = 0;
-std::vector<std::int64_t> ReportTest::trend_runs_;
+std::vector<std::int64_t> ReportTest::trend_runs_, ReportTest::gain_runs_;
 
 TEST_F(ReportTest, RunReportHasVerdictMetadataCriteriaTable2AndSignature) {
   auto db = ResultsDb::open(db_path());
@@ -388,6 +423,27 @@ TEST_F(ReportTest, TrendReportNamesTheFirstCrossing) {
   EXPECT_EQ(count(html, "fill=\"#d62728\" stroke=\"#ffffff\""), 2u);
   EXPECT_EQ(count(html, "fill=\"#2ca02c\" stroke=\"#ffffff\""), 4u + 6u);
   EXPECT_NE(html.find("limit &gt;= 10"), std::string::npos);
+}
+
+TEST_F(ReportTest, TwoSidedCriterionFailingOneSideFailsBannerTableAndTrend) {
+  auto db = ResultsDb::open(db_path());
+  const std::string html = rig::reports::render_run_report(db, gain_runs_[1]);
+  EXPECT_NE(html.find("<div class=\"word\">FAILED</div>"), std::string::npos);
+  EXPECT_NE(html.find("1 of 2 acceptance criteria passed"), std::string::npos);
+  EXPECT_NE(html.find("<td class=\"num\">within [0.995, 1.1]</td><td class=\"num\"></td><td class=\"fail\">FAIL</td>"),
+            std::string::npos);
+  EXPECT_EQ(count(html, "<td class=\"pass\">PASS</td>"), 1u);
+  RunFilter f;
+  f.scenario = "gain";
+  const std::string trend = rig::reports::render_trend_report(db, f);
+  const std::string row = fmt::format(
+      "<tr class=\"fail-row\"><td><code>gain</code></td><td><code>tracking_gain</code></td>"
+      "<td class=\"num\">within [0.995, 1.1]</td><td class=\"num\">{}</td><td class=\"num\">2</td>",
+      gain_runs_[1]);
+  EXPECT_NE(trend.find(row), std::string::npos) << "no first crossing of the two-sided criterion";
+  // The gain's plot draws both limits.
+  EXPECT_NE(trend.find("limit &gt;= 0.995"), std::string::npos);
+  EXPECT_NE(trend.find("limit &lt;= 1.1"), std::string::npos);
 }
 
 // ---- as a person sees it: headless Chromium ----

@@ -1,0 +1,70 @@
+// `rig export`: write a recorded stream of a run to CSV (never creates the database).
+#include <fstream>
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <fmt/core.h>
+#include <nlohmann/json.hpp>
+
+#include "rig/cli/command.hpp"
+#include "rig/cli/db_commands.hpp"
+#include "rig/db/results_db.hpp"
+#include "rig/db/run_json.hpp"
+#include "rig/support/errors.hpp"
+
+namespace {
+
+using namespace rig::db;
+using namespace rig::cli;
+
+struct ExportOpts {
+  std::string run;
+  std::string db = kDefaultDbPath;
+  std::string stream;
+  std::string out;
+};
+
+const bool export_registered = rig::cli::register_command(
+    {42, "export", "Write a recorded stream of a run to CSV", [](CLI::App& sub) -> rig::cli::Runner {
+       auto o = std::make_shared<ExportOpts>();
+       sub.add_option("run", o->run, "run id (see `rig runs`)")->required();
+       sub.add_option("--stream", o->stream, "raw, board or reference")->required();
+       sub.add_option("--db", o->db, "results database file")->capture_default_str();
+       sub.add_option("--out", o->out, "CSV file to write (index,time_s,value)")->required();
+       return [o] {
+         const auto id = parse_run_id(o->run);
+         StreamKind kind;
+         try {
+           kind = stream_kind_from_string(o->stream);
+         } catch (const std::invalid_argument& e) {
+           throw rig::InputError("--stream", std::nullopt, o->stream, e.what());
+         }
+         auto db = open_existing(o->db);
+         require_run(db, id);
+         double rate_hz = 0.0;
+         bool found = false;
+         for (const auto& s : db.list_streams(id))
+           if (s.kind == kind) {
+             found = true;
+             rate_hz = s.rate_hz;
+           }
+         if (!found)
+           throw rig::InputError(db.path(), std::nullopt, fmt::format("run {}", id),
+                                 fmt::format("no '{}' stream recorded", o->stream));
+         const auto values = db.get_stream(id, kind);
+         std::FILE* f = std::fopen(o->out.c_str(), "w");
+         if (!f) throw rig::InputError(o->out, "cannot open for writing");
+         std::unique_ptr<std::FILE, int (*)(std::FILE*)> guard(f, &std::fclose);
+         fmt::print(f, "index,time_s,value\n");
+         for (std::size_t i = 0; i < values.size(); ++i)
+           fmt::print(f, "{},{},{}\n", i, rate_hz > 0.0 ? static_cast<double>(i) / rate_hz : 0.0, values[i]);
+         if (std::ferror(f)) throw rig::InputError(o->out, "write failed");
+         if (std::fclose(guard.release()) != 0) throw rig::InputError(o->out, "write failed");
+         fmt::print(stderr, "rig export: {} samples of run {} '{}' -> {}\n", values.size(), id, o->stream, o->out);
+         return rig::kExitOk;
+       };
+     }});
+
+}  // namespace

@@ -1,0 +1,288 @@
+// The metric registry (see metric_registry.hpp). The entries are the single source of every
+// metric's name, unit, definition and acceptance keys; docs/metrics.md's table is printed from
+// them.
+#include "rig/core/metric_registry.hpp"
+
+#include <fmt/format.h>
+
+namespace rig::core {
+namespace {
+
+using G = MetricGroup;
+using U = UnitRule;
+using S = Segment;
+using B = Bound;
+
+std::vector<MetricDef> build_registry() {
+  std::vector<MetricDef> r;
+  auto add = [&](MetricDef d) { r.push_back(std::move(d)); };
+
+  // ---- noise: the paper's figures, on the quiet scored samples ----
+  add({"variance_reduction", G::noise, U::one, S::quiet,
+       "var(raw) / var(filtered): how many times the filter lowers the drift's variance (Table 2)",
+       "sample variances (1/(n-1)); detail `ci`: 95 % batch-means interval (20 batches) of the per-batch log ratio, "
+       "exponentiated and centred on the whole ratio",
+       {{"variance_reduction_min", B::lower}}, 0.1});
+  add({"mean_shift", G::noise, U::signal, S::quiet, "mean(filtered) - mean(raw), signed",
+       "sample means; detail `signed_ci`: 95 % batch-means interval of the per-batch differences", {}});
+  add({"mean_shift_abs", G::noise, U::signal, S::quiet, "abs(`mean_shift`): the filter preserves the mean",
+       "the bias the board adds back was estimated on the calibration segment only, so a filter that does not "
+       "follow the input shows the calibration's error here",
+       {{"mean_shift_max", B::upper}}, 0.1});
+  add({"mean_shift_sigma", G::noise, U::one, S::quiet, "abs(`mean_shift`) in standard deviations of the raw input",
+       "abs(mean_shift) / sd(raw); detail `signed_ci` in the same unit", {{"mean_shift_sigma_max", B::upper}}, 0.1});
+  add({"raw_mean", G::noise, U::signal, S::quiet, "mean of the input (Table 2 \"mean\", original)", "sample mean", {}});
+  add({"filtered_mean", G::noise, U::signal, S::quiet, "mean of the board's output (Table 2 \"mean\", filtered)",
+       "sample mean", {}});
+  add({"raw_variance", G::noise, U::signal_squared, S::quiet, "variance of the input (Table 2 \"variance\")",
+       "sample variance (1/(n-1))", {}});
+  add({"filtered_variance", G::noise, U::signal_squared, S::quiet, "variance of the board's output",
+       "sample variance (1/(n-1))", {}});
+  add({"raw_covariance", G::noise, U::signal_squared, S::quiet, "lag-1 autocovariance of the input (Table 2 \"covariance\")",
+       "(1/n) sum (x_k - mean)(x_{k-1} - mean): our reading of the covariance Table 2 does not define", {}});
+  add({"filtered_covariance", G::noise, U::signal_squared, S::quiet, "lag-1 autocovariance of the board's output",
+       "as `raw_covariance`", {}});
+  add({"raw_arw", G::noise, U::angle_random_walk, S::quiet, "angle random walk of the input",
+       "overlapping Allan deviation (octave taus) of the longest quiet stretch, slope -1/2 line read at tau = 1 s "
+       "(docs/allan.md); NaN without a -1/2 region; detail `tau`, `adev`",
+       {}});
+  add({"filtered_arw", G::noise, U::angle_random_walk, S::quiet, "angle random walk of the board's output",
+       "as `raw_arw`", {}});
+  add({"raw_bias_instability", G::noise, U::signal, S::quiet, "bias instability of the input",
+       "minimum of the Allan deviation / 0.664 (longest quiet stretch)", {}});
+  add({"filtered_bias_instability", G::noise, U::signal, S::quiet, "bias instability of the board's output",
+       "as `raw_bias_instability`", {}});
+  add({"truth_mean_error", G::noise, U::signal, S::quiet,
+       "synthesized sources: abs(mean(filtered - truth)), truth = the true bias + trend + rate signal",
+       "the synthesis knows the truth exactly; the drift realisation's own mean counts as error",
+       {{"truth_mean_error_max", B::upper}}, 0.1});
+  add({"raw_truth_rms_error", G::noise, U::signal, S::quiet, "synthesized sources: RMS(raw - truth), the drift the input carries",
+       "truth as `truth_mean_error`", {}});
+  add({"filtered_truth_rms_error", G::noise, U::signal, S::quiet,
+       "synthesized sources: RMS(filtered - truth), the drift left in the output", "truth as `truth_mean_error`", {}});
+
+  // ---- model: what the calibration segment gave ----
+  add({"calibration_bias", G::model, U::signal, S::calibration,
+       "the bias the board was configured with (removed before filtering, added back after)",
+       "c0 of the polynomial trend fitted to the calibration segment (mean and F-tested trend, docs/analysis.md)", {}});
+  add({"calibration_bias_error", G::model, U::signal, S::calibration,
+       "synthesized sources: abs(`calibration_bias` - the true bias)", "the synthesis spec's bias is the truth",
+       {{"calibration_bias_error_max", B::upper}}, 0.1});
+  add({"trend_degree", G::model, U::one, S::calibration, "degree of the polynomial trend removed",
+       "sequential F-test (docs/analysis.md); detail: coefficients (u, u/s, u/s^2), method", {}});
+  add({"filter_q", G::model, U::signal_squared, S::calibration, "Q (= sigma_a^2) the filter was configured with",
+       "the scenario's rule: the model's innovation variance or a stated value; detail: the model", {}});
+  add({"filter_r", G::model, U::signal_squared, S::calibration, "R the filter was configured with",
+       "the scenario's rule (ratio x Q, a value, or the model's one-step residual variance); detail: the rule", {}});
+  add({"model_loglik", G::model, U::nats, S::calibration, "exact log-likelihood of the fitted model",
+       "when the scenario fits its model (`model = \"fit\"`): exact ML on the detrended calibration segment; "
+       "detail: name, ar, ma, sigma2",
+       {}});
+
+  // ---- conformance: the board against the host's models of it, every sample ----
+  add({"max_reference_deviation", G::conformance, U::signal, S::whole,
+       "max abs(filtered - reference), reference = the host's double-precision run of the same filter core",
+       "on the same input words; detail `worst_index`, `board`, `reference`", {{"reference_deviation_max", B::upper}},
+       0.1});
+  add({"rms_reference_deviation", G::conformance, U::signal, S::whole, "RMS(filtered - reference)",
+       "as `max_reference_deviation`", {{"reference_rms_max", B::upper}}, 0.1});
+  add({"modelled_mismatch", G::conformance, U::samples, S::whole,
+       "output words that differ from the host's bit-exact model of the board's arithmetic",
+       "C3x or IEEE single model, per the board's HELLO float format; 0 = the board computed exactly what the model "
+       "says; not measured for a double board; detail `first_index`",
+       {{"modelled_mismatch_max", B::upper}}, 0.0});
+  add({"modelled_fault_flags", G::conformance, U::bitmask, S::whole,
+       "numeric fault bits the bit-exact model latched on the same input",
+       "what a board that matches the model bit for bit latches too (bits as `numeric_fault_flags`)", {}});
+
+  // ---- dynamics: the rate signals, on the scored segment ----
+  add({"tracking_error_rms", G::dynamics, U::signal, S::signal,
+       "RMS(response - signal), response = filtered - (calibration bias + trend)",
+       "from the first non-zero signal sample of the scored segment; drift residue counts as error",
+       {{"tracking_error_max", B::upper}}, 0.1});
+  add({"tracking_delay_s", G::dynamics, U::seconds, S::signal,
+       "lag (0..5 s) maximising the cross-covariance of the response with the signal",
+       "searched in whole samples", {{"tracking_delay_max_s", B::upper}}, 0.1});
+  add({"tracking_gain", G::dynamics, U::one, S::signal,
+       "least-squares gain of the response on the signal delayed by `tracking_delay_s`", "sum(x y) / sum(x x)",
+       {{"tracking_gain_min", B::lower}, {"tracking_gain_max", B::upper}}, 0.1});
+
+  // ---- health: the board's own figures during the stream ----
+  add({"cycles_per_sample", G::health, U::cycles, S::stream, "board CPU cycles per sample, mean over the batches",
+       "sum of FILTERED.cycles / samples filtered (the emulator models C3x instruction cycles)",
+       {{"cycles_per_sample_max", B::upper}}, 0.1});
+  add({"cycles_per_sample_worst", G::health, U::cycles, S::stream, "board CPU cycles per sample in the worst batch",
+       "max FILTERED.cycles / the batch size", {{"cycles_per_sample_worst_max", B::upper}}, 0.1});
+  add({"cpu_budget_fraction", G::health, U::one, S::stream,
+       "share of the board's instruction rate the filter uses at the scenario's sample rate, mean",
+       "cycles_per_sample x rate_hz / (cpu_hz / 2): cpu_hz from the board's HELLO, a VC33 executes one "
+       "instruction per two clocks; NaN when the board reports no clock",
+       {{"cpu_budget_fraction_max", B::upper}}, 0.1});
+  add({"cpu_budget_fraction_worst", G::health, U::one, S::stream, "as `cpu_budget_fraction`, for the worst batch",
+       "cycles_per_sample_worst x rate_hz / (cpu_hz / 2)", {{"cpu_budget_fraction_worst_max", B::upper}}, 0.1});
+  add({"board_resets", G::health, U::resets, S::stream, "times the board rebooted during the stream",
+       "HELLO boot_count changes seen by the link; each is repaired by reconfiguring and restarting from sample 0 "
+       "(at most twice, then the run aborts)",
+       {{"board_resets_max", B::upper}}, 0.0});
+  add({"numeric_fault_flags", G::health, U::bitmask, S::stream,
+       "numeric fault bits the board latched: 1 overflow, 2 underflow, 4 non-finite, 8 S <= 0 (update skipped), "
+       "16 not configured",
+       "ERROR NUMERIC reports during the stream OR STATUS fault_flags asked at its end; detail: the bit names",
+       {{"numeric_fault_flags_equals", B::equal}}, 0.0});
+  add({"convergence_samples", G::health, U::samples, S::whole,
+       "samples after the reset until the gain stays within 1e-3 (every component) of the design's steady-state gain",
+       "the board does not report its gain: read from the host's bit-exact model of the board and claimed only when "
+       "the board's output equals that model on every sample (`modelled_mismatch` = 0), else NaN",
+       {{"convergence_samples_max", B::upper}}, 0.1});
+
+  // ---- link: what the link repaired, and its speed ----
+  add({"link_crc_errors", G::link, U::frames, S::stream, "frames from the board that failed their CRC",
+       "drivers LinkStats; the full statistics are in the run's `link_stats`", {}});
+  add({"link_retransmits", G::link, U::frames, S::stream, "SAMPLES frames sent more than once", "drivers LinkStats", {}});
+  add({"link_timeouts", G::link, U::events, S::stream, "retransmit timer expiries", "drivers LinkStats", {}});
+  add({"link_resyncs", G::link, U::events, S::stream, "decoder resynchronisations (CRC and framing errors)",
+       "drivers LinkStats", {}});
+  add({"link_duplicates", G::link, U::frames, S::stream, "FILTERED replies for a batch already held (dropped)",
+       "drivers LinkStats", {}});
+  add({"link_restarts", G::link, U::restarts, S::stream, "restarts of the stream from sample 0 after a board reset",
+       "drivers LinkStats", {}});
+  add({"link_samples_per_second", G::link, U::samples_per_second, S::stream, "sustained end-to-end rate of the stream",
+       "samples / stream duration", {{"samples_per_second_min", B::lower}}, 0.1});
+  add({"link_rtt_median_ms", G::link, U::milliseconds, S::stream, "median round trip of first transmissions",
+       "SAMPLES written -> its FILTERED decoded (Karn's rule)", {}});
+  add({"link_rtt_p99_ms", G::link, U::milliseconds, S::stream, "99th percentile round trip", "as `link_rtt_median_ms`", {}});
+  return r;
+}
+
+// Rate units: "A/s" or "A/h" (A the angle, e.g. deg or rad).
+std::optional<std::pair<std::string, char>> rate_unit(std::string_view u) {
+  const auto slash = u.rfind('/');
+  if (slash == std::string_view::npos || slash == 0 || slash + 2 != u.size()) return std::nullopt;
+  const char per = u.back();
+  if (per != 's' && per != 'h') return std::nullopt;
+  return std::make_pair(std::string(u.substr(0, slash)), per);
+}
+
+bool needs_parentheses(std::string_view u) { return u.find_first_of("/*^ ()") != std::string_view::npos; }
+
+}  // namespace
+
+std::string_view to_string(MetricGroup g) noexcept {
+  switch (g) {
+    case G::conformance: return "conformance";
+    case G::noise: return "noise";
+    case G::dynamics: return "dynamics";
+    case G::health: return "health";
+    case G::link: return "link";
+    case G::model: return "model";
+  }
+  return "?";
+}
+
+std::string_view to_string(Segment s) noexcept {
+  switch (s) {
+    case S::whole: return "whole record";
+    case S::calibration: return "calibration";
+    case S::scored: return "scored";
+    case S::quiet: return "quiet scored";
+    case S::signal: return "scored, signals";
+    case S::stream: return "stream";
+  }
+  return "?";
+}
+
+std::string_view to_string(Comparator c) noexcept {
+  switch (c) {
+    case Comparator::at_least: return ">=";
+    case Comparator::at_most: return "<=";
+    case Comparator::within: return "within";
+    case Comparator::equal: return "==";
+  }
+  return "?";
+}
+
+Unit unit_for(UnitRule rule, std::string_view u) {
+  switch (rule) {
+    case U::one: return {"1"};
+    case U::signal: return {std::string(u)};
+    case U::signal_squared: return {needs_parentheses(u) ? fmt::format("({})^2", u) : fmt::format("{}^2", u)};
+    case U::angle_random_walk:
+      // N = adev(tau) sqrt(tau) at tau = 1 s is in u*sqrt(s); for a rate u = A/s that is A/sqrt(s)
+      // = 60 A/sqrt(h); for u = A/h it is A sqrt(s)/h = A/(60 sqrt(h)).
+      if (auto r = rate_unit(u)) return {r->first + "/sqrt(h)", r->second == 's' ? 60.0 : 1.0 / 60.0};
+      return {needs_parentheses(u) ? fmt::format("({})*sqrt(s)", u) : fmt::format("{}*sqrt(s)", u)};
+    case U::seconds: return {"s"};
+    case U::hertz: return {"Hz"};
+    case U::cycles: return {"cycles"};
+    case U::samples: return {"samples"};
+    case U::resets: return {"resets"};
+    case U::restarts: return {"restarts"};
+    case U::frames: return {"frames"};
+    case U::events: return {"events"};
+    case U::samples_per_second: return {"samples/s"};
+    case U::milliseconds: return {"ms"};
+    case U::nats: return {"nats"};
+    case U::bitmask: return {"bitmask"};
+  }
+  return {"?"};
+}
+
+std::string_view unit_rule_text(UnitRule rule) noexcept {
+  switch (rule) {
+    case U::signal: return "u";
+    case U::signal_squared: return "u^2";
+    case U::angle_random_walk: return "A/sqrt(h) for u = A/s";
+    default: return "";
+  }
+}
+
+const std::vector<MetricDef>& metric_registry() {
+  static const std::vector<MetricDef> registry = build_registry();
+  return registry;
+}
+
+const MetricDef* find_metric(std::string_view name) noexcept {
+  for (const auto& m : metric_registry())
+    if (m.name == name) return &m;
+  return nullptr;
+}
+
+std::optional<KeyRef> find_acceptance_key(std::string_view key) noexcept {
+  for (const auto& m : metric_registry())
+    for (const auto& k : m.keys)
+      if (k.key == key) return KeyRef{&m, k.bound};
+  return std::nullopt;
+}
+
+const std::vector<RetiredKey>& retired_acceptance_keys() {
+  static const std::vector<RetiredKey> keys = {
+      {"link_errors_max",
+       "retired: it limited link_unrecovered_errors, the constant 0 (a stream that loses data aborts the run, exit 2); "
+       "it no longer states a criterion. Board health: board_resets_max, numeric_fault_flags_equals, "
+       "cpu_budget_fraction_worst_max (docs/metrics.md)"},
+  };
+  return keys;
+}
+
+std::string metrics_markdown() {
+  std::string o;
+  o += "| metric | group | unit (u = deg/s) | computed on | limited by | definition; how |\n";
+  o += "|---|---|---|---|---|---|\n";
+  for (const auto& m : metric_registry()) {
+    std::string unit = unit_for(m.unit, kDefaultSignalUnit).text;
+    const auto rule = unit_rule_text(m.unit);
+    if (!rule.empty()) unit += fmt::format(" ({})", rule);
+    std::string keys;
+    for (const auto& k : m.keys) {
+      const char* how = k.bound == Bound::lower ? ">=" : k.bound == Bound::upper ? "<=" : "==";
+      keys += fmt::format("{}`{}` ({})", keys.empty() ? "" : ", ", k.key, how);
+    }
+    if (keys.empty()) keys = "informational";
+    else if (m.marginal_fraction > 0) keys += fmt::format("; marginal within {:g} %", 100 * m.marginal_fraction);
+    o += fmt::format("| `{}` | {} | {} | {} | {} | {}; {} |\n", m.name, to_string(m.group), unit, to_string(m.segment),
+                     keys, m.definition, m.computation);
+  }
+  return o;
+}
+
+}  // namespace rig::core

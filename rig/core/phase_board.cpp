@@ -1,0 +1,145 @@
+// Phases "connect" and "stream": the link to the board. The transport comes from the factory the
+// caller passes in (drivers::open_transport by default: a serial port, TCP, or a spawned
+// emulator), optionally wrapped in the fault injector; LinkSession handshakes, configures and
+// streams with a window of frames in flight, repairing losses by go-back-N (docs/link.md).
+#include <algorithm>
+
+#include <fmt/format.h>
+
+#include "drivers/fault_injector.hpp"
+#include "rig/core/phases.hpp"
+
+namespace rig::core {
+namespace {
+
+wire_configure to_wire(const kf_config& k) {
+  wire_configure w{};
+  w.form = k.form;
+  w.p = k.p;
+  w.q = k.q;
+  for (int i = 0; i < 4; ++i) w.phi_word[i] = k.phi_word[i];
+  for (int i = 0; i < 3; ++i) w.theta_word[i] = k.theta_word[i];
+  w.q_word = k.q_word;
+  w.r_word = k.r_word;
+  w.p0_word = k.p0_word;
+  for (int i = 0; i < 4; ++i) w.gain_word[i] = k.gain_word[i];
+  w.bias_word = k.bias_word;
+  w.trend1_word = k.trend1_word;
+  w.trend2_word = k.trend2_word;
+  w.dt_word = k.dt_word;
+  return w;
+}
+
+drivers::SessionOptions session_options(const Scenario& sc, std::size_t samples) {
+  drivers::SessionOptions so;
+  so.batch_samples = static_cast<unsigned>(sc.link.batch);
+  so.window_frames = static_cast<unsigned>(sc.link.window);
+  so.frame_timeout_ms = sc.link.timeout_ms;
+  so.link_timeout_ms = std::max(3000, 3 * sc.link.timeout_ms);
+  // A dead board is caught by link_timeout_ms (no valid frame at all); the per-batch budget only
+  // has to outlast bad luck: at 1 % corrupted bytes a round trip of two 50-byte frames fails
+  // 65 % of the time, and 0.65^16 (the drivers' default) happens once a run.
+  so.max_transmissions = 200;
+  // The adaptive timer keeps its own 10 ms granularity floor (drivers); a 40 ms floor on top
+  // made a noisy but fast line (the unpaced emulator: RTT ~0.1 ms) spend its time waiting.
+  so.min_frame_timeout_ms = 10;
+  if (sc.link.faults && sc.link.faults->stall_ms > 0) {
+    // A stall must outlast neither the link timeout nor the retransmission budget: with the
+    // adaptive timeout near its floor, a batch is resent every min_frame_timeout_ms.
+    so.link_timeout_ms = std::max(so.link_timeout_ms, 2 * sc.link.faults->stall_ms + sc.link.timeout_ms);
+    so.max_transmissions = std::max(so.max_transmissions, 200 + 2 * sc.link.faults->stall_ms / so.min_frame_timeout_ms);
+  }
+  so.run_timeout_ms = sc.link.run_timeout_s > 0
+                          ? sc.link.run_timeout_s * 1000
+                          : static_cast<int>(60000 + (sc.link.baud > 0 ? 20.0 * 1000.0 * 10.0 * 4.0 / sc.link.baud : 0.05) *
+                                                         static_cast<double>(samples));
+  // A board that reboots mid-run is a board defect to judge (board_resets), not a reason to
+  // lose the run: reconfigure, RESET, restart from sample 0; a third reset aborts.
+  so.restart_on_board_reset = true;
+  so.max_restarts = 2;
+  return so;
+}
+
+[[noreturn]] void fail(Phase phase, const std::string& what, const drivers::Error& e) {
+  throw PhaseError(phase, what.empty() ? e.message : what + ": " + e.message, e.kind);
+}
+
+}  // namespace
+
+BoardLink::BoardLink() = default;
+BoardLink::BoardLink(BoardLink&&) noexcept = default;
+BoardLink& BoardLink::operator=(BoardLink&&) noexcept = default;
+BoardLink::~BoardLink() {
+  session.reset();  // borrows the transport
+}
+
+BoardLink connect_phase(const Scenario& sc, const Plan& plan, const ConnectOptions& options) {
+  drivers::PortOptions po;
+  po.emulator_path = options.emulator_path;
+  po.emulator_args = sc.link.emulator_args;
+  // The verdict table is the output; the emulator's own log stays quiet unless asked for
+  // (emulator_args = ["--log-level", "info"]) or something goes wrong.
+  if (std::find(po.emulator_args.begin(), po.emulator_args.end(), "--log-level") == po.emulator_args.end()) {
+    po.emulator_args.push_back("--log-level");
+    po.emulator_args.push_back("error");  // warn would log every frame a noisy line breaks
+  }
+  if (sc.link.baud > 0) {
+    po.serial.baud = static_cast<unsigned>(sc.link.baud);
+    po.emulator_args.push_back("--baud");
+    po.emulator_args.push_back(std::to_string(sc.link.baud));
+  }
+  auto opened = options.open_transport ? options.open_transport(options.port, po) : drivers::open_transport(options.port, po);
+  if (!opened) fail(Phase::connect, "open port " + options.port, opened.error());
+  BoardLink link;
+  link.transport = std::move(opened.value());
+  if (sc.link.faults) {
+    const FaultSpec& f = *sc.link.faults;
+    drivers::DirectionFaults d;
+    d.corrupt_byte_p = f.corrupt;
+    d.drop_byte_p = f.drop_bytes;
+    d.drop_frame_p = f.drop_frames;
+    d.dup_frame_p = f.duplicate;
+    d.delay_ms = f.delay_ms;
+    d.stall_at_frame = f.stall_at_frame;
+    d.stall_ms = f.stall_ms;
+    auto fi = std::make_unique<drivers::FaultInjector>(std::move(link.transport), drivers::FaultPlan::both(d), f.seed);
+    link.faults = fi.get();
+    link.transport = std::move(fi);
+  }
+  link.session = std::make_unique<drivers::LinkSession>(*link.transport, session_options(sc, plan.input_words.size()));
+  auto hello = link.session->handshake();
+  if (!hello) fail(Phase::connect, "handshake", hello.error());
+  link.board = hello.value();
+  auto configured = link.session->configure(to_wire(plan.design.config));
+  if (!configured) fail(Phase::connect, "configure", configured.error());
+  return link;
+}
+
+Capture stream_phase(BoardLink& link, const Plan& plan, const drivers::ProgressFn& progress) {
+  Capture cap;
+  cap.output_words.assign(plan.input_words.size(), 0);
+  // The one call of LinkSession::stream(); when it returns Expected<LinkStats, Error>, this is
+  // the place to adapt.
+  drivers::StreamResult sr = link.session->stream(plan.input_words, cap.output_words, progress);
+  cap.stats = sr.stats;
+  cap.events = sr.events;
+  if (!sr.ok) {
+    if (sr.error) fail(Phase::stream, "", *sr.error);
+    throw PhaseError(Phase::stream,
+                     fmt::format("stream ended after {} of {} samples", sr.samples_done, plan.input_words.size()));
+  }
+  // The latched fault bits as the board holds them at the end (ERROR NUMERIC reports only the
+  // first latch of a run).
+  auto status = link.session->status();
+  if (!status) fail(Phase::stream, "STATUS after the stream", status.error());
+  cap.end_fault_flags = status.value().fault_flags;
+  cap.link_json = cap.stats.to_json();
+  if (link.faults)
+    cap.link_json["faults"] = {{"to_board", link.faults->to_board_counters().to_json()},
+                               {"from_board", link.faults->from_board_counters().to_json()}};
+  if (!cap.events.empty()) cap.link_json["events"] = cap.events;
+  link.transport->close();
+  return cap;
+}
+
+}  // namespace rig::core

@@ -1,0 +1,87 @@
+// Phase "source": the record the board is fed. A synthesized record (analysis/synth, a portable
+// generator) or a replayed one (analysis/record_io), plus the scenario's rate signals.
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "rig/analysis/model_file.hpp"
+#include "rig/analysis/record_io.hpp"
+#include "rig/analysis/synth.hpp"
+#include "rig/core/phases.hpp"
+
+namespace rig::core {
+namespace {
+
+namespace an = rig::analysis;
+
+double signal_at(const SignalSpec& s, double t) {
+  if (t < s.start_s) return 0.0;
+  const double dt = t - s.start_s;
+  switch (s.kind) {
+    case SignalSpec::Kind::Step:
+      return (s.duration_s > 0 && dt >= s.duration_s) ? 0.0 : s.amplitude;
+    case SignalSpec::Kind::Ramp:
+      return s.amplitude * std::min(dt / s.duration_s, 1.0);
+    case SignalSpec::Kind::Sine:
+      if (s.duration_s > 0 && dt >= s.duration_s) return 0.0;
+      return s.amplitude * std::sin(2.0 * M_PI * s.frequency_hz * dt);
+  }
+  return 0.0;
+}
+
+}  // namespace
+
+double Truth::at(std::size_t k, double rate_hz, double signal) const {
+  const double t = static_cast<double>(k) / rate_hz;
+  return bias + trend * t + trend2 * t * t + signal;
+}
+
+SourceRecord source_phase(const Scenario& sc) {
+  SourceRecord src;
+  src.unit = sc.source.unit;
+  const SourceSpec& s = sc.source;
+  std::vector<double> drift;
+  if (s.kind == SourceSpec::Kind::Synth) {
+    an::SynthSpec spec;
+    if (s.model == "paper") {
+      spec = an::paper_synth_spec(s.rate_hz);
+    } else {
+      an::DriftModel m = an::read_model_file(s.model);
+      spec.ar = m.ar;
+      spec.ma = m.ma;
+      spec.sigma2 = m.sigma2;
+    }
+    spec.rate_hz = s.rate_hz;
+    spec.bias = s.bias;
+    spec.trend_per_s = s.trend;
+    spec.trend2_per_s2 = s.trend2;
+    spec.noise_sigma = s.noise;
+    drift = an::synthesize(spec, s.samples, s.seed);
+    src.rate_hz = s.rate_hz;
+    Truth truth{s.bias, s.trend, s.trend2, {}};
+    truth.drift.resize(drift.size());
+    for (std::size_t k = 0; k < drift.size(); ++k) truth.drift[k] = drift[k] - truth.at(k, s.rate_hz, 0.0);
+    src.truth = std::move(truth);
+  } else {
+    an::ReadOptions ro;
+    ro.format = s.format == "f32" ? an::RecordFormat::kF32 : s.format == "f64" ? an::RecordFormat::kF64 : an::RecordFormat::kCsv;
+    if (!s.column.empty()) ro.column = s.column;
+    if (s.rate_hz > 0) ro.rate_hz = s.rate_hz;
+    ro.min_samples = s.offset + 1000;
+    an::Record rec = an::read_record(s.file.string(), ro);
+    std::size_t end = rec.values.size();
+    if (s.samples > 0) end = std::min(end, s.offset + s.samples);
+    drift.assign(rec.values.begin() + static_cast<std::ptrdiff_t>(s.offset),
+                 rec.values.begin() + static_cast<std::ptrdiff_t>(end));
+    src.rate_hz = rec.rate_hz;
+  }
+  src.signal.assign(drift.size(), 0.0);
+  for (const auto& sig : sc.signals)
+    for (std::size_t k = 0; k < src.signal.size(); ++k)
+      src.signal[k] += signal_at(sig, static_cast<double>(k) / src.rate_hz);
+  src.measured = std::move(drift);
+  for (std::size_t k = 0; k < src.measured.size(); ++k) src.measured[k] += src.signal[k];
+  return src;
+}
+
+}  // namespace rig::core

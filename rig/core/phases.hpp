@@ -1,0 +1,197 @@
+// One run as phases, each a small unit with a typed input and output (OpenHTF's phase executor
+// is the model):
+//
+//   source -> calibrate -> plan -> connect -> stream -> score -> record
+//
+//   source     SourceRecord  the record the board is fed (+ the truth, for synthesized sources)
+//   calibrate  Calibration   the held-out split; bias, trend, model fit on the calibration segment
+//   plan       Plan          Q, R, the filter design, the C3x input words, the settling margin
+//   connect    BoardLink     transport opened (passed in), handshake, CONFIGURE
+//   stream     Capture       the board's output words, link statistics, end-of-stream STATUS
+//   score      Scores        every metric of the registry this run can measure, and the verdicts
+//   record                   the result sinks (database, console, JUnit), rig/core/run_sinks.hpp
+//
+// A phase throws on failure; the orchestrator (runner.cpp) records which phase failed and, for a
+// link failure, the drivers' ErrorKind. Pure computation lives in the phases that need no board
+// (source, calibrate, plan, score): they are tested without one.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "drivers/errors.hpp"
+#include "drivers/expected.hpp"
+#include "drivers/link_session.hpp"
+#include "drivers/open_transport.hpp"
+#include "drivers/transport.hpp"
+#include "kf_host.hpp"
+#include "rig/analysis/arma.hpp"
+#include "rig/analysis/detrend.hpp"
+#include "rig/core/scenario.hpp"
+#include "rig/db/results_db.hpp"
+
+namespace drivers {
+class FaultInjector;
+}
+
+namespace rig::core {
+
+enum class Phase { source, calibrate, plan, connect, stream, score, record };
+std::string_view to_string(Phase p) noexcept;
+
+// A phase's failure; `kind` is the drivers' ErrorKind when the link or the board failed.
+class PhaseError : public std::runtime_error {
+ public:
+  PhaseError(Phase phase, const std::string& message, drivers::ErrorKind kind = drivers::ErrorKind::none)
+      : std::runtime_error(message), phase_(phase), kind_(kind) {}
+  Phase phase() const noexcept { return phase_; }
+  drivers::ErrorKind kind() const noexcept { return kind_; }
+
+ private:
+  Phase phase_;
+  drivers::ErrorKind kind_;
+};
+
+// ---- source ----
+
+// What a synthesized source is made of: measured(k) = bias + trend t + trend2 t^2 + drift(k) +
+// signal(k), t = k / rate_hz. An ideal drift compensator outputs truth(k) = the same without
+// drift(k).
+struct Truth {
+  double bias = 0.0, trend = 0.0, trend2 = 0.0;
+  std::vector<double> drift;  // the stochastic part (ARMA + added white noise)
+  double at(std::size_t k, double rate_hz, double signal) const;
+};
+
+struct SourceRecord {
+  std::vector<double> measured;  // what the gyro outputs: drift, bias, trend and the rate signals
+  std::vector<double> signal;    // the rate signals alone (zero where none)
+  double rate_hz = 0.0;
+  std::string unit;              // the scenario's signal unit
+  std::optional<Truth> truth;    // synthesized sources only
+};
+SourceRecord source_phase(const Scenario& scenario);
+
+// ---- calibrate ----
+
+struct Window {
+  std::size_t begin = 0, end = 0;  // samples [begin, end)
+  std::size_t size() const { return end > begin ? end - begin : 0; }
+};
+
+// The held-out split and the rate-signal windows, in samples.
+struct Segments {
+  std::size_t total = 0;
+  std::size_t calibration_end = 0;    // calibration [0, calibration_end), scored [calibration_end, total)
+  std::string rule;                   // how the scenario stated it, e.g. "fraction 0.2 (default)"
+  std::vector<Window> signals;        // where each rate signal is active
+  Window scored() const { return {calibration_end, total}; }
+  // The scored segment without the signal windows and `settle` samples after each.
+  std::vector<Window> quiet(std::size_t settle) const;
+  nlohmann::json to_json(double rate_hz, std::size_t settle) const;
+};
+
+struct Calibration {
+  Segments segments;
+  rig::analysis::TrendFit trend;          // fitted on the calibration segment, t from sample 0
+  std::vector<double> phi, theta;         // the drift model the filter uses
+  double sigma2 = 0.0;                    // its innovation variance
+  std::optional<double> residual_variance;  // one-step error variance, when known
+  std::string model_source;               // "fit ARMA(2,1)", "paper", or the model file
+  std::optional<rig::analysis::ArmaFit> fit;
+  double trend_at(double t_s) const;      // bias + trend at time t (what the board removes)
+};
+// Throws PhaseError(calibrate) for a split that leaves too little on either side, or a rate
+// signal inside the calibration segment (the calibration must see the gyro at rest).
+Calibration calibrate_phase(const Scenario& scenario, const SourceRecord& source);
+
+// Smallest calibration and scored segments a run accepts.
+inline constexpr std::size_t kMinCalibrationSamples = 200;
+inline constexpr std::size_t kMinScoredSamples = 400;
+
+// ---- plan ----
+
+struct Plan {
+  dsp::filter::ModelCoefficients model;
+  dsp::filter::FilterDesign design;
+  std::vector<std::uint32_t> input_words;  // C3x words of `measured`: exactly what the board receives
+  std::size_t settle_samples = 0;          // settling margin after a rate signal (ScoringSpec)
+  double closed_loop_radius = 0.0;         // spectral radius of (I - K Z) T
+};
+Plan plan_phase(const Scenario& scenario, const SourceRecord& source, const Calibration& calibration);
+
+// Samples for the steady-state filter's impulse response to fall below 1e-3: the settling margin
+// when the scenario states none. From the spectral radius of the closed loop (I - K Z) T.
+std::size_t settling_samples(const dsp::filter::FilterDesign& design, double* radius = nullptr);
+
+// ---- connect ----
+
+using TransportFactory = std::function<drivers::Expected<std::unique_ptr<drivers::Transport>, drivers::Error>(
+    const std::string& port, const drivers::PortOptions& options)>;
+
+struct ConnectOptions {
+  std::string port;                 // resolved: --port or the scenario's
+  std::string emulator_path;
+  TransportFactory open_transport;  // empty: drivers::open_transport
+};
+
+// The open link to a configured board. Members in this order: the session borrows the transport.
+struct BoardLink {
+  std::unique_ptr<drivers::Transport> transport;
+  drivers::FaultInjector* faults = nullptr;  // inside `transport` when the scenario injects faults
+  std::unique_ptr<drivers::LinkSession> session;
+  drivers::BoardInfo board;
+  BoardLink();
+  BoardLink(BoardLink&&) noexcept;
+  BoardLink& operator=(BoardLink&&) noexcept;
+  ~BoardLink();
+};
+BoardLink connect_phase(const Scenario& scenario, const Plan& plan, const ConnectOptions& options);
+
+// ---- stream ----
+
+struct Capture {
+  std::vector<std::uint32_t> output_words;
+  drivers::LinkStats stats;
+  std::vector<std::string> events;
+  std::optional<std::uint32_t> end_fault_flags;  // STATUS fault_flags after the stream
+  nlohmann::json link_json;                      // stats, fault-injection counters, events
+};
+Capture stream_phase(BoardLink& link, const Plan& plan, const drivers::ProgressFn& progress);
+
+// ---- score ----
+
+// The paper's Table 2 figures, as measured on the quiet scored samples.
+struct Table2 {
+  double raw_mean = 0, filtered_mean = 0;
+  double raw_covariance = 0, filtered_covariance = 0;  // lag-1 autocovariance
+  double raw_variance = 0, filtered_variance = 0;
+};
+
+struct ScoreInput {
+  const Scenario& scenario;
+  const SourceRecord& source;
+  const Calibration& calibration;
+  const Plan& plan;
+  const Capture& capture;
+  const drivers::BoardInfo& board;
+};
+
+struct Scores {
+  std::vector<rig::db::Metric> metrics;
+  std::vector<rig::db::CriterionRecord> criteria;  // one per scenario criterion, in its order
+  std::vector<std::string> failures;               // one line per failed criterion
+  Table2 table2;
+  std::vector<double> reference;                   // the host's double run on the input words
+};
+Scores score_phase(const ScoreInput& in);
+
+}  // namespace rig::core

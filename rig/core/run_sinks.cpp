@@ -1,0 +1,229 @@
+#include "rig/core/run_sinks.hpp"
+
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+
+#include <fmt/format.h>
+
+#include "rig/db/run_json.hpp"
+#include "rig/support/errors.hpp"
+#include "wire.h"
+
+namespace rig::core {
+namespace {
+
+std::string fmt_value(double v) {
+  if (std::isnan(v)) return "n/a";
+  if (v != 0 && (std::abs(v) < 1e-3 || std::abs(v) >= 1e6)) return fmt::format("{:.4e}", v);
+  return fmt::format("{:.6g}", v);
+}
+
+const char* status_word(RunOutcome::Status s) {
+  switch (s) {
+    case RunOutcome::Status::Passed: return "PASSED";
+    case RunOutcome::Status::Failed: return "FAILED";
+    default: return "ERROR";
+  }
+}
+
+std::string board_float_format(const drivers::BoardInfo& b) {
+  switch (b.float_format) {
+    case WIRE_FLOAT_C3X: return "c3x";
+    case WIRE_FLOAT_IEEE32: return "ieee32";
+    case WIRE_FLOAT_DOUBLE: return "double";
+    default: return fmt::format("unknown({})", b.float_format);
+  }
+}
+
+std::string xml_escape(const std::string& s) {
+  std::string r;
+  for (char c : s) {
+    switch (c) {
+      case '&': r += "&amp;"; break;
+      case '<': r += "&lt;"; break;
+      case '>': r += "&gt;"; break;
+      case '"': r += "&quot;"; break;
+      case '\'': r += "&apos;"; break;
+      default:
+        if (static_cast<unsigned char>(c) < 0x20 && c != '\n' && c != '\t') r += ' ';
+        else r += c;
+    }
+  }
+  return r;
+}
+
+// "calibration 0-19999 (20000 samples, 200 s; fraction 0.2 (default)); scored 20000-99999 (...), quiet 80000"
+std::string segments_text(const nlohmann::json& s) {
+  if (!s.is_object()) return {};
+  auto window = [](const nlohmann::json& w) {
+    const auto first = w["first"].get<std::size_t>(), n = w["samples"].get<std::size_t>();
+    return fmt::format("samples {}-{} ({:g} s)", first, first + n - 1, w["duration_s"].get<double>());
+  };
+  return fmt::format("calibration {} [{}]: bias, trend, model, Q, R; scored {}, {} quiet (settling margin {} samples)",
+                     window(s["calibration"]), s["rule"].get<std::string>(), window(s["scored"]),
+                     s["quiet_samples"].get<std::size_t>(), s["settle_samples"].get<std::size_t>());
+}
+
+std::string interval_of(const std::vector<rig::db::Metric>& metrics, const std::string& name) {
+  for (const auto& m : metrics)
+    if (m.name == name && m.detail.is_object() && m.detail.contains("ci"))
+      return fmt::format("[{}, {}]", fmt_value(m.detail["ci"][0].get<double>()), fmt_value(m.detail["ci"][1].get<double>()));
+  return {};
+}
+
+}  // namespace
+
+// ---- database ----
+
+DatabaseSink::DatabaseSink(const std::string& path, std::string operator_name, std::string rig_version)
+    : db_([&] {
+        try {
+          return rig::db::ResultsDb::open(path);
+        } catch (const std::exception& e) {
+          throw InputError(path, std::string("results database: ") + e.what());
+        }
+      }()),
+      operator_(std::move(operator_name)),
+      version_(std::move(rig_version)) {
+  if (operator_.empty()) {
+    const char* user = std::getenv("USER");
+    operator_ = user ? user : "unknown";
+  }
+}
+
+rig::db::RunInfo DatabaseSink::info_for(const Scenario& sc, const std::string& port) {
+  rig::db::RunInfo info;
+  info.scenario_ref = db_.upsert_scenario(sc.name, sc.file.string(), sc.content);
+  info.operator_name = operator_;
+  info.rig_version = version_;
+  info.port = port;
+  if (sc.source.kind == SourceSpec::Kind::Synth) info.seed = static_cast<std::int64_t>(sc.source.seed);
+  return info;
+}
+
+void DatabaseSink::begin(const Scenario& sc, const RunStart& start) {
+  rig::db::RunInfo info = info_for(sc, start.port);
+  info.board_ref = db_.upsert_board({start.board.board_id, start.board.fw_version, board_float_format(start.board)});
+  run_id_ = db_.begin_run(info);
+}
+
+void DatabaseSink::finish(const Scenario& sc, RunOutcome& out, const RunArtifacts& artifacts) {
+  const std::int64_t id = run_id_ ? run_id_ : db_.begin_run(info_for(sc, out.port));
+  run_id_ = 0;
+  out.run_id = id;
+  try {
+    if (out.status == RunOutcome::Status::Error) {
+      const std::string kind =
+          out.error_kind == drivers::ErrorKind::none ? std::string() : std::string(drivers::to_string(out.error_kind));
+      db_.abort_run(id, out.reason, out.failed_phase ? std::string(to_string(*out.failed_phase)) : std::string(), kind);
+    } else {
+      rig::db::RunResult r;
+      r.status = out.status == RunOutcome::Status::Passed ? rig::db::RunStatus::kPassed : rig::db::RunStatus::kFailed;
+      r.reason = out.reason;
+      r.sample_count = static_cast<std::int64_t>(out.samples);
+      r.metrics = out.metrics;
+      r.criteria = out.criteria;
+      r.streams = artifacts.streams;
+      r.link_stats = artifacts.link_stats;
+      r.signal_unit = out.signal_unit;
+      r.segments = out.segments;
+      db_.finish_run(id, r);
+    }
+  } catch (const std::exception& e) {
+    // Leave no run 'running' behind: record why it could not be stored, if the database lets us.
+    try {
+      db_.abort_run(id, fmt::format("record: {}", e.what()), "record");
+    } catch (const std::exception&) {
+    }
+    throw;
+  }
+  if (auto rec = db_.get_run(id)) out.json = rig::db::run_to_json(*rec, db_.get_metrics(id), db_.get_criteria(id));
+}
+
+// ---- console ----
+
+std::string verdict_text(const RunOutcome& o) {
+  std::string t = fmt::format("\n{}  {}  run {}  ({} samples, {:.2f} s{}{})\n", status_word(o.status), o.scenario, o.run_id,
+                              o.samples, o.duration_s, o.board.empty() ? "" : ", ", o.board);
+  for (const auto& n : o.notes) t += fmt::format("  note: {}\n", n);
+  if (!o.segments.is_null()) t += fmt::format("  held out: {}\n", segments_text(o.segments));
+  if (!o.criteria.empty()) {
+    t += fmt::format("  {:<27} {:>12}  {:<12} {:<24} {:<22} {}\n", "criterion", "value", "unit", "95% interval", "limit",
+                     "verdict");
+    for (const auto& c : o.criteria)
+      t += fmt::format("  {:<27} {:>12}  {:<12} {:<24} {:<22} {}\n", c.metric, fmt_value(c.value), c.unit,
+                       interval_of(o.metrics, c.metric), c.limit_text(), c.pass ? (c.marginal ? "marginal" : "pass") : "FAIL");
+    std::size_t passed = 0;
+    for (const auto& c : o.criteria) passed += c.pass ? 1 : 0;
+    t += fmt::format("  {} of {} criteria passed\n", passed, o.criteria.size());
+    const auto& tb = o.table2;
+    t += "  Table 2        paper original  paper filtered  measured raw    measured filtered  (quiet scored samples)\n";
+    t += fmt::format("    mean         {:<15} {:<15} {:<15.6g} {:.6g}\n", "2.4899", "2.4899", tb.raw_mean, tb.filtered_mean);
+    t += fmt::format("    covariance   {:<15} {:<15} {:<15.4e} {:.4e}\n", "3.2716e-07", "1.6352e-09", tb.raw_covariance,
+                     tb.filtered_covariance);
+    t += fmt::format("    variance     {:<15} {:<15} {:<15.4e} {:.4e}\n", "6.6358e-04", "3.6743e-05", tb.raw_variance,
+                     tb.filtered_variance);
+    t += fmt::format("    var. ratio   {:<31} {:.4g}\n", "18.06",
+                     tb.filtered_variance > 0 ? tb.raw_variance / tb.filtered_variance : NAN);
+  }
+  if (!o.reason.empty()) t += fmt::format("  reason: {}\n", o.reason);
+  if (o.status == RunOutcome::Status::Error && o.error_kind != drivers::ErrorKind::none)
+    t += fmt::format("  error kind: {}\n", drivers::to_string(o.error_kind));
+  return t;
+}
+
+void ConsoleSink::finish(const Scenario&, RunOutcome& outcome, const RunArtifacts&) {
+  const std::string text = verdict_text(outcome);
+  std::lock_guard lock(mutex_);
+  std::fputs(text.c_str(), out_);
+  std::fflush(out_);
+}
+
+// ---- JUnit ----
+
+void JUnitSink::finish(const Scenario&, RunOutcome& outcome, const RunArtifacts&) {
+  std::lock_guard lock(mutex_);
+  outcomes_.push_back(outcome);
+}
+
+void JUnitSink::write(const std::string& path) const {
+  std::lock_guard lock(mutex_);
+  std::size_t failures = 0, errors = 0;
+  double total = 0;
+  for (const auto& o : outcomes_) {
+    failures += o.status == RunOutcome::Status::Failed;
+    errors += o.status == RunOutcome::Status::Error;
+    total += o.duration_s;
+  }
+  std::string x = "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
+  x += fmt::format("<testsuites tests=\"{}\" failures=\"{}\" errors=\"{}\" time=\"{:.3f}\">\n", outcomes_.size(), failures,
+                   errors, total);
+  x += fmt::format("  <testsuite name=\"rig\" tests=\"{}\" failures=\"{}\" errors=\"{}\" time=\"{:.3f}\">\n",
+                   outcomes_.size(), failures, errors, total);
+  for (const auto& o : outcomes_) {
+    x += fmt::format("    <testcase classname=\"rig.scenario\" name=\"{}\" time=\"{:.3f}\">\n", xml_escape(o.scenario),
+                     o.duration_s);
+    x += "      <properties>\n";
+    x += fmt::format("        <property name=\"run_id\" value=\"{}\"/>\n", o.run_id);
+    for (const auto& m : o.metrics)
+      x += fmt::format("        <property name=\"{}\" value=\"{}\"/>\n", xml_escape(m.name),
+                       std::isnan(m.value) ? std::string("nan") : fmt::format("{:.17g}", m.value));
+    for (const auto& c : o.criteria)
+      x += fmt::format("        <property name=\"criterion.{}\" value=\"{} ({} {})\"/>\n", xml_escape(c.metric),
+                       c.verdict(), xml_escape(c.limit_text()), xml_escape(c.unit));
+    x += "      </properties>\n";
+    if (o.status == RunOutcome::Status::Failed)
+      x += fmt::format("      <failure message=\"{}\">{}</failure>\n", xml_escape(o.reason), xml_escape(o.reason));
+    else if (o.status == RunOutcome::Status::Error)
+      x += fmt::format("      <error message=\"{}\">{}</error>\n", xml_escape(o.reason), xml_escape(o.reason));
+    x += "    </testcase>\n";
+  }
+  x += "  </testsuite>\n</testsuites>\n";
+  std::ofstream f(path, std::ios::binary | std::ios::trunc);
+  if (!f) throw InputError(path, "cannot write JUnit file");
+  f << x;
+  if (!f.flush()) throw InputError(path, "write failed");
+}
+
+}  // namespace rig::core
