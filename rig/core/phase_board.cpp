@@ -43,6 +43,10 @@ drivers::SessionOptions session_options(const Scenario& sc, std::size_t samples)
   // The adaptive timer keeps its own 10 ms granularity floor (drivers); a 40 ms floor on top
   // made a noisy but fast line (the unpaced emulator: RTT ~0.1 ms) spend its time waiting.
   so.min_frame_timeout_ms = 10;
+  // Control requests (HELLO, CONFIGURE, the STATUS after the stream) cross the same noisy line:
+  // at 1 % corrupted bytes a STATUS round trip fails a third of the time, and 6 tries all fail
+  // once in 15 runs.
+  if (sc.link.faults) so.request_tries = 40;
   if (sc.link.faults && sc.link.faults->stall_ms > 0) {
     // A stall must outlast neither the link timeout nor the retransmission budget: with the
     // adaptive timeout near its floor, a batch is resent every min_frame_timeout_ms.

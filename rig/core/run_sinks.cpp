@@ -6,6 +6,7 @@
 
 #include <fmt/format.h>
 
+#include "rig/core/metric_registry.hpp"
 #include "rig/db/run_json.hpp"
 #include "rig/support/errors.hpp"
 #include "wire.h"
@@ -158,7 +159,9 @@ std::string verdict_text(const RunOutcome& o) {
     for (const auto& c : o.criteria) passed += c.pass ? 1 : 0;
     t += fmt::format("  {} of {} criteria passed\n", passed, o.criteria.size());
     const auto& tb = o.table2;
-    t += "  Table 2        paper original  paper filtered  measured raw    measured filtered  (quiet scored samples)\n";
+    t += fmt::format("  Table 2        paper original  paper filtered  measured raw    measured filtered  (quiet scored "
+                     "samples; mean in {}, covariance and variance in {})\n",
+                     o.signal_unit, unit_for(UnitRule::signal_squared, o.signal_unit).text);
     t += fmt::format("    mean         {:<15} {:<15} {:<15.6g} {:.6g}\n", "2.4899", "2.4899", tb.raw_mean, tb.filtered_mean);
     t += fmt::format("    covariance   {:<15} {:<15} {:<15.4e} {:.4e}\n", "3.2716e-07", "1.6352e-09", tb.raw_covariance,
                      tb.filtered_covariance);

@@ -7,5 +7,8 @@ foreach(src ${RIG_CORE_TESTS})
     RIG_SHARED_DIR="${CMAKE_SOURCE_DIR}/../shared" RIG_BINARY="$<TARGET_FILE:rig>"
     RIG_EMULATOR="$<$<TARGET_EXISTS:vc33-emu>:$<TARGET_FILE:vc33-emu>>")
   add_dependencies(core_${name} rig)
+  if(name STREQUAL "test_run_inprocess")
+    target_link_libraries(core_${name} PRIVATE dsp::vc33_board spdlog::spdlog)
+  endif()
   gtest_discover_tests(core_${name} DISCOVERY_TIMEOUT 60)
 endforeach()

@@ -1,0 +1,222 @@
+// A whole run in-process: the emulator's board code (firmware + filter core, vc33_board) over a
+// loopback transport, the run's phases, and real sinks (a SQLite file, the console text). No
+// process, pty or socket: a 6000-sample run takes a few tens of milliseconds.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+
+#include "board_in_process.hpp"
+#include "rig/core/run_sinks.hpp"
+#include "rig/core/runner.hpp"
+#include "rig/db/results_db.hpp"
+
+namespace fs = std::filesystem;
+using rig::core::RunOutcome;
+
+namespace {
+
+std::string scenario_text(const std::string& acceptance, const std::string& extra = "") {
+  return "name = \"inproc\"\n[source]\nkind = \"synth\"\nmodel = \"paper\"\nsamples = 6000\nseed = 11\nbias = 2.4899\n" +
+         extra + "[filter]\nform = \"paper\"\nmodel = \"paper\"\nr_over_q = 100.0\n[acceptance]\n" + acceptance;
+}
+
+const char* kCriteria =
+    "variance_reduction_min = 10\nmean_shift_max = 5e-5\nreference_deviation_max = 1e-5\nmodelled_mismatch_max = 0\n"
+    "board_resets_max = 0\nnumeric_fault_flags_equals = 0\ncpu_budget_fraction_worst_max = 0.5\n"
+    "convergence_samples_max = 500\n";
+
+// Records what the sinks were told, in order.
+class Spy final : public rig::core::RunSink {
+ public:
+  void begin(const rig::core::Scenario&, const rig::core::RunStart& s) override {
+    calls.push_back("begin");
+    board = s.board;
+  }
+  void finish(const rig::core::Scenario&, RunOutcome& o, const rig::core::RunArtifacts& a) override {
+    calls.push_back("finish");
+    run_id_seen = o.run_id;
+    streams = a.streams.size();
+  }
+  std::vector<std::string> calls;
+  drivers::BoardInfo board;
+  std::int64_t run_id_seen = 0;
+  std::size_t streams = 0;
+};
+
+class InProcess : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("rig-inproc-" + std::to_string(::getpid()) + "-" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  RunOutcome run(const std::string& text, BoardInProcess& board, Spy* spy = nullptr) {
+    const auto sc = rig::core::parse_scenario(text, dir_ / "inproc.toml");
+    rig::core::DatabaseSink db((dir_ / "r.sqlite").string(), "tester", "test");
+    rig::core::RunEnvironment env;
+    env.open_transport = board.factory();
+    env.sinks = {&db};
+    if (spy) env.sinks.push_back(spy);
+    return rig::core::run_scenario(sc, {}, env);
+  }
+  rig::db::ResultsDb db() { return rig::db::ResultsDb::open((dir_ / "r.sqlite").string()); }
+  const rig::db::CriterionRecord* criterion(const RunOutcome& o, const std::string& metric) {
+    for (const auto& c : o.criteria)
+      if (c.metric == metric) return &c;
+    return nullptr;
+  }
+  const rig::db::Metric* metric(const RunOutcome& o, const std::string& name) {
+    for (const auto& m : o.metrics)
+      if (m.name == name) return &m;
+    return nullptr;
+  }
+  fs::path dir_;
+};
+
+}  // namespace
+
+TEST_F(InProcess, GoodBoardPassesAndIsRecorded) {
+  BoardInProcess board;
+  Spy spy;
+  const auto t0 = std::chrono::steady_clock::now();
+  const RunOutcome o = run(scenario_text(kCriteria), board, &spy);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_EQ(o.status, RunOutcome::Status::Passed) << o.reason;
+  std::printf("in-process run of %zu samples: %.3f s\n", o.samples, seconds);
+  EXPECT_EQ(o.samples, 6000u);
+  EXPECT_EQ(o.criteria.size(), 8u);
+  EXPECT_EQ(o.phase_times.size(), 7u);
+  // The database sink ran first: the next sink saw the run id; begin came before finish.
+  EXPECT_EQ(spy.calls, (std::vector<std::string>{"begin", "finish"}));
+  EXPECT_EQ(spy.run_id_seen, o.run_id);
+  EXPECT_EQ(spy.streams, 3u);
+  EXPECT_EQ(spy.board.cpu_hz, 150'000'000u);
+  // Health from the board itself: cycles from FILTERED.cycles, the budget from HELLO's cpu_hz.
+  const auto* cycles = metric(o, "cycles_per_sample");
+  const auto* budget = metric(o, "cpu_budget_fraction");
+  ASSERT_TRUE(cycles && budget);
+  EXPECT_GT(cycles->value, 10.0);
+  EXPECT_DOUBLE_EQ(budget->value, cycles->value * 100.0 / 75e6);
+  EXPECT_EQ(metric(o, "numeric_fault_flags")->value, 0.0);
+  EXPECT_EQ(metric(o, "modelled_mismatch")->value, 0.0);
+  EXPECT_EQ(metric(o, "board_resets")->value, 0.0);
+  // The held-out split: 1200 calibration samples, 4800 scored.
+  EXPECT_EQ(o.segments["calibration"]["samples"], 1200);
+  EXPECT_EQ(o.segments["scored"]["samples"], 4800);
+
+  auto d = db();
+  const auto stored = d.get_run(o.run_id);
+  ASSERT_TRUE(stored);
+  EXPECT_EQ(stored->status, rig::db::RunStatus::kPassed);
+  EXPECT_EQ(stored->signal_unit, "deg/s");
+  EXPECT_EQ(stored->segments["scored"]["first"], 1200);
+  EXPECT_EQ(d.get_criteria(o.run_id).size(), 8u);
+  EXPECT_EQ(d.get_stream(o.run_id, rig::db::StreamKind::kBoard).size(), 6000u);
+}
+
+TEST_F(InProcess, ResettingBoardIsRepairedAndJudged) {
+  vc33::BoardOptions opts;
+  opts.reset_after_samples = 2500;  // one spontaneous reboot mid-run
+  BoardInProcess board(opts);
+  const RunOutcome o = run(scenario_text(kCriteria), board);
+  ASSERT_EQ(o.status, RunOutcome::Status::Failed) << o.reason;
+  const auto* resets = criterion(o, "board_resets");
+  ASSERT_TRUE(resets);
+  EXPECT_FALSE(resets->pass);
+  EXPECT_EQ(resets->value, 1.0);
+  EXPECT_EQ(o.reason, "board_resets = 1 resets, limit <= 0");
+  // The restart from sample 0 reproduced a clean run's output exactly.
+  EXPECT_TRUE(criterion(o, "modelled_mismatch")->pass);
+  EXPECT_EQ(metric(o, "link_restarts")->value, 1.0);
+}
+
+TEST_F(InProcess, CpuBudgetFollowsTheBoardsClock) {
+  vc33::BoardOptions opts;
+  opts.cpu_hz = 2000;  // 1000 instruction cycles/s: far too slow for 100 samples/s
+  BoardInProcess board(opts);
+  const RunOutcome o = run(scenario_text(kCriteria), board);
+  ASSERT_EQ(o.status, RunOutcome::Status::Failed) << o.reason;
+  const auto* budget = criterion(o, "cpu_budget_fraction_worst");
+  ASSERT_TRUE(budget);
+  EXPECT_FALSE(budget->pass);
+  EXPECT_DOUBLE_EQ(budget->value, metric(o, "cycles_per_sample_worst")->value * 100.0 / 1000.0);
+
+  opts.cpu_hz = 0;  // a board that does not say: not measured, so the criterion fails
+  BoardInProcess silent(opts);
+  const RunOutcome s = run(scenario_text(kCriteria), silent);
+  ASSERT_EQ(s.status, RunOutcome::Status::Failed);
+  EXPECT_NE(s.reason.find("cpu_budget_fraction_worst was not measured (limit <= 0.5): the board's HELLO reports no CPU clock"),
+            std::string::npos)
+      << s.reason;
+}
+
+TEST_F(InProcess, SteadyFormConvergesAtOnce) {
+  BoardInProcess board;
+  std::string text = scenario_text(kCriteria);
+  text.replace(text.find("form = \"paper\""), 14, "form = \"steady\"");
+  const RunOutcome o = run(text, board);
+  ASSERT_EQ(o.status, RunOutcome::Status::Passed) << o.reason;
+  // The steady form is configured with the steady-state gain: converged from the first sample.
+  EXPECT_EQ(metric(o, "convergence_samples")->value, 0.0);
+}
+
+TEST_F(InProcess, IeeeBoardIsJudgedAgainstItsOwnModel) {
+  vc33::BoardOptions opts;
+  opts.arith = vc33::Arith::ieee32;
+  BoardInProcess board(opts);
+  const RunOutcome o = run(scenario_text(kCriteria), board);
+  ASSERT_EQ(o.status, RunOutcome::Status::Passed) << o.reason;
+  EXPECT_NE(o.board.find("ieee32"), std::string::npos) << o.board;
+  EXPECT_EQ(metric(o, "modelled_mismatch")->value, 0.0);
+}
+
+TEST_F(InProcess, LinkFailureRecordsPhaseAndErrorKind) {
+  const auto sc = rig::core::parse_scenario(scenario_text(kCriteria), dir_ / "inproc.toml");
+  rig::core::DatabaseSink dbsink((dir_ / "r.sqlite").string(), "tester", "test");
+  Spy spy;
+  rig::core::RunEnvironment env;
+  env.open_transport = [](const std::string& port, const drivers::PortOptions&)
+      -> drivers::Expected<std::unique_ptr<drivers::Transport>, drivers::Error> {
+    return drivers::unexpected(drivers::make_error(drivers::ErrorKind::busy, port + ": held by another process"));
+  };
+  env.sinks = {&dbsink, &spy};
+  rig::core::RunOptions ro;
+  ro.port = "/dev/ttyTEST";
+  const RunOutcome o = rig::core::run_scenario(sc, ro, env);
+  ASSERT_EQ(o.status, RunOutcome::Status::Error);
+  EXPECT_EQ(o.failed_phase, rig::core::Phase::connect);
+  EXPECT_EQ(o.error_kind, drivers::ErrorKind::busy);
+  EXPECT_EQ(o.reason, "connect: open port /dev/ttyTEST: /dev/ttyTEST: held by another process");
+  EXPECT_EQ(spy.calls, (std::vector<std::string>{"finish"}));  // never began: no board answered
+  auto d = db();
+  const auto stored = d.get_run(o.run_id);
+  ASSERT_TRUE(stored);
+  EXPECT_EQ(stored->status, rig::db::RunStatus::kAborted);
+  EXPECT_EQ(stored->failed_phase, "connect");
+  EXPECT_EQ(stored->error_kind, "busy");
+  EXPECT_EQ(stored->port, "/dev/ttyTEST");
+}
+
+TEST_F(InProcess, ConsoleShowsUnitsSplitAndVerdicts) {
+  BoardInProcess board;
+  RunOutcome o = run(scenario_text("tracking_gain_min = 0.9\ntracking_gain_max = 1.1\nvariance_reduction_min = 10\n",
+                                   "[[signals]]\nkind = \"step\"\nstart_s = 40.0\namplitude = 0.05\n"),
+                     board);
+  // R/Q = 100 under-reads a constant rate (DC gain 0.82): the gain criterion says so.
+  ASSERT_EQ(o.status, RunOutcome::Status::Failed) << o.reason;
+  EXPECT_LT(criterion(o, "tracking_gain")->value, 0.9);
+  const std::string text = rig::core::verdict_text(o);
+  EXPECT_NE(text.find("FAILED  inproc"), std::string::npos) << text;
+  EXPECT_NE(text.find("held out: calibration samples 0-1199 (12 s)"), std::string::npos) << text;
+  EXPECT_NE(text.find("within [0.9, 1.1]"), std::string::npos) << text;
+  EXPECT_NE(text.find("1 of 2 criteria passed"), std::string::npos) << text;
+  EXPECT_NE(text.find("(deg/s)^2"), std::string::npos) << "Table 2 or criteria without units";
+  EXPECT_EQ(text.find("units"), std::string::npos) << text;
+}
