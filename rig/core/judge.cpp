@@ -62,7 +62,7 @@ rig::db::CriterionRecord judge(const Criterion& c, const MetricSheet& sheet) {
   const rig::db::Metric* m = sheet.find(c.metric);
   const double v = m ? m->value : std::nan("");
   r.value = v;
-  if (!std::isfinite(v)) return r;  // not measured: fails
+  if (std::isnan(v)) return r;  // not measured: fails (an infinite value is compared like any other)
   const double f = def->marginal_fraction;
   switch (c.comparator) {
     case Comparator::at_least:
@@ -85,7 +85,7 @@ rig::db::CriterionRecord judge(const Criterion& c, const MetricSheet& sheet) {
 }
 
 std::string failure_text(const rig::db::CriterionRecord& r, const MetricSheet& sheet) {
-  if (std::isfinite(r.value)) return fmt::format("{} = {:.6g} {}, limit {}", r.metric, r.value, r.unit, r.limit_text());
+  if (!std::isnan(r.value)) return fmt::format("{} = {:.6g} {}, limit {}", r.metric, r.value, r.unit, r.limit_text());
   const std::string why = sheet.why_not_measured(r.metric);
   return fmt::format("{} was not measured (limit {}){}", r.metric, r.limit_text(), why.empty() ? "" : ": " + why);
 }
