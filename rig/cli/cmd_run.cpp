@@ -127,9 +127,13 @@ int run_command(const RunOpts& o) {
       j["status"] = oc.json.is_null() ? "error" : j["status"];
       if (oc.status == RunOutcome::Status::Error) j["error"] = oc.reason;
       j["duration_s"] = oc.duration_s;
-      nlohmann::json phases = nlohmann::json::object();
-      for (const auto& p : oc.phase_times) phases[std::string(rig::core::to_string(p.phase))] = p.seconds;
+      nlohmann::json phases = nlohmann::json::object(), cpu = nlohmann::json::object();
+      for (const auto& p : oc.phase_times) {
+        phases[std::string(rig::core::to_string(p.phase))] = p.seconds;
+        cpu[std::string(rig::core::to_string(p.phase))] = p.cpu_seconds;
+      }
       j["phase_seconds"] = std::move(phases);
+      j["phase_cpu_seconds"] = std::move(cpu);
       if (oc.status == RunOutcome::Status::Error && oc.failed_phase) j["failed_phase"] = rig::core::to_string(*oc.failed_phase);
       doc["runs"].push_back(j);
     }

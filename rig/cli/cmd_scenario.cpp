@@ -34,6 +34,7 @@ const bool registered = rig::cli::register_command(
              auto s = rig::core::load_scenario(file, opts->shared_dir);
              fmt::print("ok      {}  ({}: {} criteria, sha256 {})\n", file.string(), s.name, s.acceptance.size(),
                         s.sha256.substr(0, 12));
+             for (const auto& note : s.notes) fmt::print("  note: {}\n", note);
            } catch (const rig::InputError& e) {
              fmt::print(stderr, "invalid {}\n", e.what());
              status = rig::kExitError;

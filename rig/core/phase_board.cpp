@@ -30,8 +30,14 @@ wire_configure to_wire(const kf_config& k) {
   return w;
 }
 
-drivers::SessionOptions session_options(const Scenario& sc, std::size_t samples) {
+drivers::SessionOptions session_options(const Scenario& sc, const std::string& port, std::size_t samples) {
   drivers::SessionOptions so;
+  // The handshake drains boot noise until the line has been quiet boot_quiet_ms (60 ms by
+  // default: a real board's banner can pause). An emulator we spawned has printed its pty path
+  // only after powering on, so its boot output is already there: 15 ms of quiet suffice, and a
+  // late boot HELLO would only be a stray frame to the HELLO request. Measured: the 60 ms wait
+  // was most of the connect phase of a paper run (docs/performance.md).
+  if (port.rfind("emulator", 0) == 0) so.boot_quiet_ms = 15;
   so.batch_samples = static_cast<unsigned>(sc.link.batch);
   so.window_frames = static_cast<unsigned>(sc.link.window);
   so.frame_timeout_ms = sc.link.timeout_ms;
@@ -110,7 +116,7 @@ BoardLink connect_phase(const Scenario& sc, const Plan& plan, const ConnectOptio
     link.faults = fi.get();
     link.transport = std::move(fi);
   }
-  link.session = std::make_unique<drivers::LinkSession>(*link.transport, session_options(sc, plan.input_words.size()));
+  link.session = std::make_unique<drivers::LinkSession>(*link.transport, session_options(sc, options.port, plan.input_words.size()));
   auto hello = link.session->handshake();
   if (!hello) fail(Phase::connect, "handshake", hello.error());
   link.board = hello.value();

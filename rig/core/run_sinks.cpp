@@ -54,14 +54,15 @@ std::string xml_escape(const std::string& s) {
   return r;
 }
 
-// "calibration 0-19999 (20000 samples, 200 s; fraction 0.2 (default)); scored 20000-99999 (...), quiet 80000"
+// Two lines: the calibration segment, then the scored one.
 std::string segments_text(const nlohmann::json& s) {
   if (!s.is_object()) return {};
   auto window = [](const nlohmann::json& w) {
     const auto first = w["first"].get<std::size_t>(), n = w["samples"].get<std::size_t>();
-    return fmt::format("samples {}-{} ({:g} s)", first, first + n - 1, w["duration_s"].get<double>());
+    return fmt::format("samples {}-{} ({:g} s", first, first + n - 1, w["duration_s"].get<double>());
   };
-  return fmt::format("calibration {} [{}]: bias, trend, model, Q, R; scored {}, {} quiet (settling margin {} samples)",
+  return fmt::format("  held out: calibration {}, {}): bias, trend, model, Q and R estimated here only\n"
+                     "            scored      {}): {} quiet samples (no rate signal, settling margin {})\n",
                      window(s["calibration"]), s["rule"].get<std::string>(), window(s["scored"]),
                      s["quiet_samples"].get<std::size_t>(), s["settle_samples"].get<std::size_t>());
 }
@@ -148,7 +149,7 @@ std::string verdict_text(const RunOutcome& o) {
   std::string t = fmt::format("\n{}  {}  run {}  ({} samples, {:.2f} s{}{})\n", status_word(o.status), o.scenario, o.run_id,
                               o.samples, o.duration_s, o.board.empty() ? "" : ", ", o.board);
   for (const auto& n : o.notes) t += fmt::format("  note: {}\n", n);
-  if (!o.segments.is_null()) t += fmt::format("  held out: {}\n", segments_text(o.segments));
+  t += segments_text(o.segments);
   if (!o.criteria.empty()) {
     t += fmt::format("  {:<27} {:>12}  {:<12} {:<24} {:<22} {}\n", "criterion", "value", "unit", "95% interval", "limit",
                      "verdict");
@@ -159,9 +160,9 @@ std::string verdict_text(const RunOutcome& o) {
     for (const auto& c : o.criteria) passed += c.pass ? 1 : 0;
     t += fmt::format("  {} of {} criteria passed\n", passed, o.criteria.size());
     const auto& tb = o.table2;
-    t += fmt::format("  Table 2        paper original  paper filtered  measured raw    measured filtered  (quiet scored "
-                     "samples; mean in {}, covariance and variance in {})\n",
+    t += fmt::format("  Table 2 on the quiet scored samples (mean in {}, covariance and variance in {})\n",
                      o.signal_unit, unit_for(UnitRule::signal_squared, o.signal_unit).text);
+    t += "                 paper original  paper filtered  measured raw    measured filtered\n";
     t += fmt::format("    mean         {:<15} {:<15} {:<15.6g} {:.6g}\n", "2.4899", "2.4899", tb.raw_mean, tb.filtered_mean);
     t += fmt::format("    covariance   {:<15} {:<15} {:<15.4e} {:.4e}\n", "3.2716e-07", "1.6352e-09", tb.raw_covariance,
                      tb.filtered_covariance);

@@ -5,6 +5,8 @@
 // passed/failed in the one transaction that also stores its metrics, criteria and streams.
 #include "rig/core/runner.hpp"
 
+#include <time.h>
+
 #include <chrono>
 #include <cstdlib>
 
@@ -19,6 +21,12 @@ namespace rig::core {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+double process_cpu_seconds() {
+  timespec ts{};
+  ::clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
 
 std::string float_format_name(unsigned f) {
   switch (f) {
@@ -66,8 +74,10 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& options, const Run
   auto timed = [&](Phase p, auto&& work) {
     phase = p;
     const auto start = Clock::now();
+    const double cpu = process_cpu_seconds();
     auto result = work();
-    out.phase_times.push_back({p, std::chrono::duration<double>(Clock::now() - start).count()});
+    out.phase_times.push_back(
+        {p, std::chrono::duration<double>(Clock::now() - start).count(), process_cpu_seconds() - cpu});
     return result;
   };
   auto fail = [&](Phase p, const std::string& what, drivers::ErrorKind kind) {
@@ -114,6 +124,7 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& options, const Run
   }
 
   const auto record_start = Clock::now();
+  const double record_cpu = process_cpu_seconds();
   out.duration_s = std::chrono::duration<double>(record_start - t0).count();
   for (RunSink* sink : env.sinks) {
     try {
@@ -127,7 +138,8 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& options, const Run
       out.reason = fmt::format("{}record: {}", before, e.what());
     }
   }
-  out.phase_times.push_back({Phase::record, std::chrono::duration<double>(Clock::now() - record_start).count()});
+  out.phase_times.push_back({Phase::record, std::chrono::duration<double>(Clock::now() - record_start).count(),
+                             process_cpu_seconds() - record_cpu});
   return out;
 }
 

@@ -37,7 +37,8 @@ struct RunOptions {
 
 struct PhaseTime {
   Phase phase;
-  double seconds = 0.0;
+  double seconds = 0.0;      // wall
+  double cpu_seconds = 0.0;  // this process's CPU (all threads; a spawned emulator's is not in it)
 };
 
 struct RunOutcome {

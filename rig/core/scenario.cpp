@@ -396,6 +396,8 @@ std::vector<Criterion> read_acceptance(TableReader& ar, std::vector<std::string>
     }
     out.push_back(std::move(c));
   }
+  // In the order the file states them (the first key of a two-sided pair).
+  std::stable_sort(out.begin(), out.end(), [](const Criterion& a, const Criterion& b) { return a.line < b.line; });
   for (const auto& retired : retired_acceptance_keys()) {
     const std::string key(retired.key);
     if (const toml::node* n = ar.find(key)) {

@@ -118,7 +118,7 @@ struct Scenario {
   LinkSpec link;
   CalibrationSpec calibration;
   ScoringSpec scoring;
-  std::vector<Criterion> acceptance;  // in registry order
+  std::vector<Criterion> acceptance;  // in the order the file states them
   std::vector<std::string> notes;     // "file:line: key: ..." for retired keys; printed, not fatal
 };
 

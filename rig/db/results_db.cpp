@@ -341,6 +341,28 @@ std::vector<unsigned char> encode_payload(const Stream& s) {
   return out;
 }
 
+// A zlib stream (RFC 1950) of the payload, Huffman coding only: the low bits of sample words are
+// noise, so LZ77 matching finds little; level 6 took ~5x the time of level 1 and Huffman-only
+// ~1/3 of level 1's, for 4 % and 9 % more bytes (docs/performance.md). Any zlib inflate reads it.
+std::vector<unsigned char> deflate_payload(const std::vector<unsigned char>& payload, const std::string& path) {
+  if (payload.size() > std::numeric_limits<uInt>::max() / 2)  // zlib counts in uInt; deflateBound adds to it
+    throw DbError(fmt::format("results database {}: a stream of {} bytes is too large to store", path, payload.size()));
+  z_stream z{};
+  if (deflateInit2(&z, kStreamCompressionLevel, Z_DEFLATED, 15, 8, Z_HUFFMAN_ONLY) != Z_OK)
+    throw DbError(fmt::format("results database {}: zlib deflateInit2 failed", path));
+  std::vector<unsigned char> out(deflateBound(&z, static_cast<uLong>(payload.size())));
+  z.next_in = const_cast<Bytef*>(payload.data());
+  z.avail_in = static_cast<uInt>(payload.size());
+  z.next_out = out.data();
+  z.avail_out = static_cast<uInt>(out.size());
+  const int rc = deflate(&z, Z_FINISH);
+  const auto written = static_cast<std::size_t>(z.total_out);
+  deflateEnd(&z);
+  if (rc != Z_STREAM_END) throw DbError(fmt::format("results database {}: zlib deflate failed ({})", path, rc));
+  out.resize(written);
+  return out;
+}
+
 std::uint32_t crc32_of(const std::vector<unsigned char>& b) {
   uLong crc = crc32(0L, Z_NULL, 0);
   std::size_t off = 0;
@@ -464,14 +486,7 @@ void insert_stream(sqlite3* db, const std::string& path, std::int64_t run_id, co
   if (s.encoding == StreamEncoding::kC3x32 ? !s.values.empty() : !s.words.empty())
     throw std::invalid_argument("stream: samples in the wrong field for its encoding");
   const auto payload = encode_payload(s);
-  uLongf packed_len = compressBound(static_cast<uLong>(payload.size()));
-  std::vector<unsigned char> packed(packed_len);
-  // Level 1: sample words are nearly incompressible noise in their low bits, so level 6 spent
-  // ~5x the time (270 ms of a 1e5-sample run) for 4 % less space (docs/performance.md).
-  const int zrc = compress2(packed.data(), &packed_len, payload.data(), static_cast<uLong>(payload.size()),
-                            kStreamCompressionLevel);
-  if (zrc != Z_OK) throw DbError(fmt::format("results database {}: zlib compress failed ({})", path, zrc));
-  packed.resize(packed_len);
+  const std::vector<unsigned char> packed = deflate_payload(payload, path);
   Stmt st(db, path,
           "INSERT INTO streams (run_id, kind, encoding, compression, sample_count, rate_hz, raw_bytes, crc32, data) "
           "VALUES (?, ?, ?, 'zlib', ?, ?, ?, ?, ?) ON CONFLICT (run_id, kind) DO UPDATE SET "

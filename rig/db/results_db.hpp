@@ -36,7 +36,7 @@ class DbError : public std::runtime_error {
 
 inline constexpr const char* kDefaultDbPath = "rig-results.sqlite";
 inline constexpr int kBusyTimeoutMs = 10000;
-inline constexpr int kStreamCompressionLevel = 1;  // zlib level of stream payloads (docs/database.md)
+inline constexpr int kStreamCompressionLevel = 1;  // zlib level of stream payloads, Huffman only (docs/database.md)
 // Runs of other hosts still 'running' after this long are aborted as stale at open.
 inline constexpr std::int64_t kStaleRunningHours = 72;
 

@@ -57,7 +57,9 @@ TEST(MetricRegistry, NamesAndKeysAreUniqueAndFollowTheSuffixRule) {
         case Bound::equal: EXPECT_TRUE(ends_with(k.key, "_equals")) << k.key; ++equal; break;
       }
     }
-    if (equal) EXPECT_EQ(m.keys.size(), 1u) << m.name << ": an == key stands alone";
+    if (equal) {
+      EXPECT_EQ(m.keys.size(), 1u) << m.name << ": an == key stands alone";
+    }
   }
   for (const auto& r : retired_acceptance_keys()) EXPECT_FALSE(keys.count(r.key)) << r.key;
   // The issue #9 figure that could not fail is gone.

@@ -68,7 +68,9 @@ TEST(Phases, CalibrationSplitAndWindows) {
 
   // Bias and trend come from the calibration segment alone: its own mean, not the record's.
   std::vector<double> first(src.measured.begin(), src.measured.begin() + 2000);
-  if (cal.trend.degree == 0) EXPECT_NEAR(cal.trend.coefficients[0], mean_of(first), 1e-12);
+  ASSERT_EQ(cal.trend.degree, 0);  // this seed's calibration segment keeps no trend (F-test)
+  EXPECT_NEAR(cal.trend.coefficients[0], mean_of(first), 1e-12);
+  EXPECT_GT(std::abs(cal.trend.coefficients[0] - mean_of(src.measured)), 1e-9);  // not the record's mean
   EXPECT_NEAR(cal.trend_at(0.0), cal.trend.coefficients[0], 0.0);
 }
 

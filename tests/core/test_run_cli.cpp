@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <set>
 #include <fstream>
 #include <sstream>
@@ -106,9 +107,13 @@ TEST_F(RunCli, PaperScenarioPassesStoresAndPrintsJson) {
     }
   EXPECT_TRUE(judged);
   for (const auto& m : run0["metrics"]) {
-    if (m["name"] == "raw_variance") EXPECT_EQ(m["unit"], "(deg/s)^2");
-    if (m["name"] == "raw_arw") EXPECT_EQ(m["unit"], "deg/sqrt(h)");
-    if (m["name"] == "cycles_per_sample") EXPECT_EQ(m["unit"], "cycles");
+    const std::string name = m["name"];
+    const std::string unit = m["unit"];
+    const std::map<std::string, std::string> expected = {
+        {"raw_variance", "(deg/s)^2"}, {"raw_arw", "deg/sqrt(h)"}, {"cycles_per_sample", "cycles"}};
+    if (auto it = expected.find(name); it != expected.end()) {
+      EXPECT_EQ(unit, it->second) << name;
+    }
     EXPECT_NE(m["unit"], "units") << m["name"];
   }
   EXPECT_EQ(run0["signal_unit"], "deg/s");

@@ -214,7 +214,7 @@ TEST_F(InProcess, ConsoleShowsUnitsSplitAndVerdicts) {
   EXPECT_LT(criterion(o, "tracking_gain")->value, 0.9);
   const std::string text = rig::core::verdict_text(o);
   EXPECT_NE(text.find("FAILED  inproc"), std::string::npos) << text;
-  EXPECT_NE(text.find("held out: calibration samples 0-1199 (12 s)"), std::string::npos) << text;
+  EXPECT_NE(text.find("held out: calibration samples 0-1199 (12 s, fraction 0.2 (default))"), std::string::npos) << text;
   EXPECT_NE(text.find("within [0.9, 1.1]"), std::string::npos) << text;
   EXPECT_NE(text.find("1 of 2 criteria passed"), std::string::npos) << text;
   EXPECT_NE(text.find("(deg/s)^2"), std::string::npos) << "Table 2 or criteria without units";
