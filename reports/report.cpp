@@ -161,8 +161,9 @@ void add_time_series(Plot& plot, std::span<const double> y, double rate_hz, std:
   plot.add(std::move(b));
 }
 
-std::string histogram_svg(std::span<const double> y, const std::string& title, const std::string& color) {
-  Plot plot(title, "value (input units)", "probability density");
+std::string histogram_svg(std::span<const double> y, const std::string& title, const std::string& color,
+                          const std::string& unit) {
+  Plot plot(title, "value (" + unit + ")", "probability density");
   plot.size(470, 300);
   const double m = mean_of(y), sd = stddev_of(y);
   if (!std::isfinite(m) || !std::isfinite(sd) || !(sd > 0)) return plot.svg();
@@ -402,10 +403,12 @@ std::string plots_section(rig::db::ResultsDb& db, const RunRecord& run, const st
   const auto ref = stream_or_empty(db, run.id, StreamKind::kReference);
   if (raw.empty() && board.empty()) return "<p>No streams stored for this run: no plots.</p>\n";
   const double fs = rate_hz > 0 ? rate_hz : 1.0;
+  // Axis units: the run's signal unit (runs stored before schema 3 did not record it).
+  const std::string unit = run.signal_unit.empty() ? std::string("unit not recorded") : run.signal_unit;
   std::string o;
 
   {
-    Plot p("Raw input and board output over the whole run", rate_hz > 0 ? "time (s)" : "sample", "rate (input units)");
+    Plot p("Raw input and board output over the whole run", rate_hz > 0 ? "time (s)" : "sample", "rate (" + unit + ")");
     add_time_series(p, raw, fs, 0, "raw", kRawColor);
     add_time_series(p, board, fs, 0, "filtered (board)", kFilteredColor);
     o += p.svg();
@@ -419,7 +422,7 @@ std::string plots_section(rig::db::ResultsDb& db, const RunRecord& run, const st
     const std::size_t len = std::min<std::size_t>(500, n);
     const std::size_t start = n > len ? (n - len) / 2 : 0;
     Plot p(fmt::format("Excerpt: samples {} to {}, every sample drawn", start, start + len - 1),
-           rate_hz > 0 ? "time (s)" : "sample", "rate (input units)");
+           rate_hz > 0 ? "time (s)" : "sample", "rate (" + unit + ")");
     auto slice = [&](const std::vector<double>& v) {
       return v.size() >= start + len ? std::span<const double>(v).subspan(start, len) : std::span<const double>();
     };
@@ -433,11 +436,11 @@ std::string plots_section(rig::db::ResultsDb& db, const RunRecord& run, const st
     o += p.svg();
   }
   o += "<div class=\"pair\">\n";
-  if (!raw.empty()) o += histogram_svg(raw, "Histogram of raw input", kRawColor);
-  if (!board.empty()) o += histogram_svg(board, "Histogram of board output", kFilteredColor);
+  if (!raw.empty()) o += histogram_svg(raw, "Histogram of raw input", kRawColor, unit);
+  if (!board.empty()) o += histogram_svg(board, "Histogram of board output", kFilteredColor, unit);
   o += "</div>\n";
   {
-    Plot p("Allan deviation (overlapping, octave taus)", "tau (s)", "Allan deviation (input units)");
+    Plot p("Allan deviation (overlapping, octave taus)", "tau (s)", "Allan deviation (" + unit + ")");
     p.scales(Scale::kLog, Scale::kLog).size(900, 380);
     const auto ra = allan_of(raw, fs), fa = allan_of(board, fs);
     if (ra) add_allan(p, *ra, "raw", kRawColor);
@@ -454,7 +457,7 @@ std::string plots_section(rig::db::ResultsDb& db, const RunRecord& run, const st
   if (!board.empty() && board.size() == ref.size()) {
     std::vector<double> diff(board.size());
     for (std::size_t i = 0; i < diff.size(); ++i) diff[i] = board[i] - ref[i];
-    Plot p("Board output minus host double reference", rate_hz > 0 ? "time (s)" : "sample", "difference (input units)");
+    Plot p("Board output minus host double reference", rate_hz > 0 ? "time (s)" : "sample", "difference (" + unit + ")");
     add_time_series(p, diff, fs, 0, "board - reference", "#9467bd");
     o += p.svg();
   }
@@ -466,7 +469,7 @@ std::string plots_section(rig::db::ResultsDb& db, const RunRecord& run, const st
     std::vector<double> in(raw.size()), out(board.size());
     for (std::size_t i = 0; i < raw.size(); ++i) in[i] = raw[i] - bias;
     for (std::size_t i = 0; i < board.size(); ++i) out[i] = board[i] - bias;
-    Plot p("Input rate against board output", rate_hz > 0 ? "time (s)" : "sample", "rate (input units)");
+    Plot p("Input rate against board output", rate_hz > 0 ? "time (s)" : "sample", "rate (" + unit + ")");
     add_time_series(p, in, fs, 0, "input: raw - bias", "#aec7e8");
     add_time_series(p, out, fs, 0, "output: board - bias", "#d62728");
     o += p.svg();

@@ -18,7 +18,7 @@ struct SignalSpec {
   Kind kind = Kind::Step;
   double start_s = 0.0;       // when the signal begins
   double duration_s = 0.0;    // ramp: how long it rises (then holds); step/sine: 0 = until the end
-  double amplitude = 0.0;     // step height, ramp final value, sine amplitude (input units)
+  double amplitude = 0.0;     // step height, ramp final value, sine amplitude (the signal unit)
   double frequency_hz = 0.0;  // sine only
 };
 
@@ -30,9 +30,9 @@ struct SourceSpec {
   std::uint64_t seed = 1;
   std::size_t samples = 0;            // synth: how many; replay: 0 = whole record, else at most this many
   double rate_hz = 100.0;
-  double bias = 0.0;                  // input units
-  double trend = 0.0;                 // units/s
-  double trend2 = 0.0;                // units/s^2
+  double bias = 0.0;                  // the signal unit
+  double trend = 0.0;                 // signal unit per second
+  double trend2 = 0.0;                // signal unit per second^2
   double noise = 0.0;                 // added white noise, standard deviation
   // replay
   std::filesystem::path file;         // resolved; "$SHARED" prefix = ../shared next to the checkout

@@ -51,7 +51,7 @@ Deviation deviation(std::span<const double> a, std::span<const double> b);
 // `response` is the filter output minus the source's bias and trend (filtered drift residue stays
 // in it and counts as error). Scored from the first sample where truth is non-zero.
 struct Tracking {
-  double rms_error = 0.0;    // RMS(response - truth), input units
+  double rms_error = 0.0;    // RMS(response - truth), the signal unit
   double delay_s = 0.0;      // lag maximising the cross-correlation of response with truth
   double gain = 0.0;         // least-squares gain of response on truth delayed by delay_s
   std::size_t samples = 0;   // samples scored
