@@ -30,7 +30,8 @@ an::ArmaOrder parse_order(const std::string& text, const Scenario& sc) {
 // First sample index k with k / rate >= t.
 std::size_t sample_at(double t_s, double rate_hz, std::size_t n) {
   const double k = std::ceil(t_s * rate_hz - 1e-9);
-  return k <= 0 ? 0 : std::min(n, static_cast<std::size_t>(k));
+  if (!(k > 0)) return 0;
+  return k >= static_cast<double>(n) ? n : static_cast<std::size_t>(k);  // compared as doubles: no overflowing cast
 }
 
 Segments split(const Scenario& sc, std::size_t n, double rate_hz) {
@@ -38,7 +39,7 @@ Segments split(const Scenario& sc, std::size_t n, double rate_hz) {
   seg.total = n;
   const CalibrationSpec& c = sc.calibration;
   switch (c.rule) {
-    case CalibrationSpec::Rule::Fraction:
+    case CalibrationSpec::Rule::Fraction:  // 0 < value < 1: the product is below n
       seg.calibration_end = static_cast<std::size_t>(std::floor(c.value * static_cast<double>(n)));
       seg.rule = fmt::format("fraction {:g}{}", c.value, c.line ? "" : " (default)");
       break;

@@ -24,8 +24,9 @@ std::size_t settling_samples(const dsp::filter::FilterDesign& d, double* radius)
   const double rho = a.eigenvalues().cwiseAbs().maxCoeff();
   if (radius) *radius = rho;
   if (!(rho > 0)) return 1;
-  if (!(rho < 1)) return std::numeric_limits<std::size_t>::max() / 4;  // never settles: no quiet part
-  return static_cast<std::size_t>(std::ceil(std::log(1e-3) / std::log(rho)));
+  constexpr double kNever = 1e15;  // samples: "never settles" (no quiet part), and no overflowing cast
+  const double samples = rho < 1 ? std::ceil(std::log(1e-3) / std::log(rho)) : kNever;
+  return static_cast<std::size_t>(std::min(samples, kNever));
 }
 
 Plan plan_phase(const Scenario& sc, const SourceRecord& src, const Calibration& cal) {
@@ -58,7 +59,8 @@ Plan plan_phase(const Scenario& sc, const SourceRecord& src, const Calibration& 
   plan.input_words.resize(src.measured.size());
   for (std::size_t k = 0; k < plan.input_words.size(); ++k) plan.input_words[k] = c3x_from_double(src.measured[k]);
   const std::size_t own = settling_samples(plan.design, &plan.closed_loop_radius);
-  plan.settle_samples = sc.scoring.settle_s ? static_cast<std::size_t>(std::ceil(*sc.scoring.settle_s * src.rate_hz)) : own;
+  plan.settle_samples =
+      sc.scoring.settle_s ? static_cast<std::size_t>(std::min(std::ceil(*sc.scoring.settle_s * src.rate_hz), 1e15)) : own;
   return plan;
 }
 
