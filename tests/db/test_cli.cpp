@@ -34,19 +34,6 @@ Result run_rig(const std::string& args, bool merge_stderr = false) {
   return r;
 }
 
-CriterionRecord criterion(std::string metric, std::string cmp, std::optional<double> lo, std::optional<double> hi,
-                          double value, std::string unit, bool pass) {
-  CriterionRecord c;
-  c.metric = std::move(metric);
-  c.comparison = std::move(cmp);
-  c.lower = lo;
-  c.upper = hi;
-  c.value = value;
-  c.unit = std::move(unit);
-  c.pass = pass;
-  return c;
-}
-
 // A database with three runs: a passed one with streams, a running one, and a failed one whose
 // two-sided criterion fails on its lower side.
 std::int64_t populate(const std::string& path) {
@@ -63,8 +50,8 @@ std::int64_t populate(const std::string& path) {
   result.status = RunStatus::kPassed;
   result.sample_count = 4;
   result.metrics = {{"variance_ratio", 18.0, "1", "noise", nullptr}, {"mean_shift", 1e-5, "deg/s", "noise", nullptr}};
-  result.criteria = {criterion("variance_ratio", ">=", 10.0, std::nullopt, 18.0, "1", true),
-                     criterion("mean_shift", "<=", std::nullopt, 1e-4, 1e-5, "deg/s", true)};
+  result.criteria = {criterion("variance_ratio", ">=", 10.0, std::nullopt, 18.0, true, false, "1"),
+                     criterion("mean_shift", "<=", std::nullopt, 1e-4, 1e-5, true, false, "deg/s")};
   result.streams = {Stream::from_doubles(StreamKind::kRaw, 100.0, raw),
                     Stream::from_c3x_words(StreamKind::kBoard, 100.0, board_words)};
   result.signal_unit = "deg/s";
@@ -77,8 +64,8 @@ std::int64_t populate(const std::string& path) {
   failed.status = RunStatus::kFailed;
   failed.reason = "tracking_gain = 0.988278 1, limit within [0.995, 1.1]";
   failed.metrics = {{"tracking_gain", 0.988278, "1", "dynamics", nullptr}};
-  failed.criteria = {criterion("tracking_gain", "within", 0.995, 1.1, 0.988278, "1", false),
-                     criterion("max_reference_deviation", "<=", std::nullopt, 1e-5, 2.4e-7, "deg/s", true)};
+  failed.criteria = {criterion("tracking_gain", "within", 0.995, 1.1, 0.988278, false, false, "1"),
+                     criterion("max_reference_deviation", "<=", std::nullopt, 1e-5, 2.4e-7, true, false, "deg/s")};
   db.finish_run(gain_run, failed);
   return id;
 }

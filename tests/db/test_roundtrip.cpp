@@ -27,18 +27,6 @@ std::vector<double> awkward_doubles() {
   for (int i = 0; i < 5000; ++i) v.push_back(std::sin(i * 0.001) * 1e-3 + 2.4899);
   return v;
 }
-CriterionRecord criterion(std::string metric, std::string cmp, std::optional<double> lo, std::optional<double> hi,
-                          double value, bool pass, bool marginal = false) {
-  CriterionRecord c;
-  c.metric = std::move(metric);
-  c.comparison = std::move(cmp);
-  c.lower = lo;
-  c.upper = hi;
-  c.value = value;
-  c.pass = pass;
-  c.marginal = marginal;
-  return c;
-}
 RunFilter by_scenario(const std::string& s) {
   RunFilter f;
   f.scenario = s;
