@@ -121,8 +121,8 @@ std::vector<MetricDef> build_registry() {
   add({"cpu_budget_fraction_worst", G::health, U::one, S::stream, "as `cpu_budget_fraction`, for the worst batch",
        "cycles_per_sample_worst x rate_hz / (cpu_hz / 2)", {{"cpu_budget_fraction_worst_max", B::upper}}, 0.1});
   add({"board_resets", G::health, U::resets, S::stream, "times the board rebooted during the stream",
-       "HELLO boot_count changes seen by the link; each is repaired by reconfiguring and restarting from sample 0 "
-       "(at most twice, then the run aborts)",
+       "boot_count changes seen by the link; each is repaired by reconfiguring and restarting from sample 0, at most "
+       "twice; a third ends the capture there and every sample figure is then not measured",
        {{"board_resets_max", B::upper}}, 0.0});
   add({"numeric_fault_flags", G::health, U::bitmask, S::stream,
        "numeric fault bits the board latched: 1 overflow, 2 underflow, 4 non-finite, 8 S <= 0 (update skipped), "

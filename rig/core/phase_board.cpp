@@ -133,16 +133,21 @@ Capture stream_phase(BoardLink& link, const Plan& plan, const drivers::ProgressF
   drivers::StreamResult sr = link.session->stream(plan.input_words, cap.output_words, progress);
   cap.stats = sr.stats;
   cap.events = sr.events;
-  if (!sr.ok) {
+  cap.valid_samples = sr.ok ? plan.input_words.size() : std::min(sr.samples_done, plan.input_words.size());
+  if (!sr.ok && sr.error && sr.error->kind == drivers::ErrorKind::board_reset) {
+    // The board rebooted again after the restarts the link allows: judged, not an error.
+    cap.stopped = sr.error->message;
+  } else if (!sr.ok) {
     if (sr.error) fail(Phase::stream, "", *sr.error);
     throw PhaseError(Phase::stream,
                      fmt::format("stream ended after {} of {} samples", sr.samples_done, plan.input_words.size()));
+  } else {
+    // The latched fault bits as the board holds them at the end (ERROR NUMERIC reports only the
+    // first latch of a run).
+    auto status = link.session->status();
+    if (!status) fail(Phase::stream, "STATUS after the stream", status.error());
+    cap.end_fault_flags = status.value().fault_flags;
   }
-  // The latched fault bits as the board holds them at the end (ERROR NUMERIC reports only the
-  // first latch of a run).
-  auto status = link.session->status();
-  if (!status) fail(Phase::stream, "STATUS after the stream", status.error());
-  cap.end_fault_flags = status.value().fault_flags;
   cap.link_json = cap.stats.to_json();
   if (link.faults)
     cap.link_json["faults"] = {{"to_board", link.faults->to_board_counters().to_json()},

@@ -13,6 +13,7 @@
 #include "c3x_float.h"
 #include "rig/analysis/allan.hpp"
 #include "rig/core/judge.hpp"
+#include "rig/core/metric_registry.hpp"
 #include "rig/core/phases.hpp"
 #include "rig/core/scoring.hpp"
 #include "wire.h"
@@ -271,6 +272,16 @@ void score_link(const ScoreInput& in, MetricSheet& sheet) {
   sheet.add("link_rtt_p99_ms", ls.rtt_p99_ms);
 }
 
+// A capture the board cut short: only what the stream itself says can be judged.
+void score_incomplete(const ScoreInput& in, MetricSheet& sheet) {
+  const std::string why = fmt::format("the board's output stops at sample {} of {}: {}", in.capture.valid_samples,
+                                      in.plan.input_words.size(), in.capture.stopped);
+  score_health(in, sheet);  // numeric_fault_flags: the ERROR NUMERIC reports before the last reboot
+  score_link(in, sheet);
+  for (const auto& m : metric_registry())
+    if (!sheet.find(m.name)) sheet.explain_absent(m.name, why);
+}
+
 }  // namespace
 
 Scores score_phase(const ScoreInput& in) {
@@ -279,6 +290,19 @@ Scores score_phase(const ScoreInput& in) {
   if (in.capture.output_words.size() != words.size())
     throw PhaseError(Phase::score, fmt::format("captured {} output words for {} inputs", in.capture.output_words.size(),
                                                words.size()));
+  if (in.capture.valid_samples < words.size()) {
+    MetricSheet sheet(in.source.unit);
+    score_incomplete(in, sheet);
+    for (const auto& c : in.scenario.acceptance) {
+      out.criteria.push_back(judge(c, sheet));
+      if (!out.criteria.back().pass) out.failures.push_back(failure_text(out.criteria.back(), sheet));
+    }
+    if (out.failures.empty())  // a cut-short run never passes: with no criterion to fail it, it is an error
+      throw PhaseError(Phase::stream, in.capture.stopped, drivers::ErrorKind::board_reset);
+    out.metrics = sheet.metrics();
+    out.table2 = {NAN, NAN, NAN, NAN, NAN, NAN};
+    return out;
+  }
   Series s;
   s.raw.resize(words.size());
   s.filtered.resize(words.size());

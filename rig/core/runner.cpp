@@ -113,8 +113,11 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& options, const Run
     out.table2 = scores.table2;
     artifacts.link_stats = cap.link_json;
     artifacts.streams = {rig::db::Stream::from_c3x_words(rig::db::StreamKind::kRaw, src.rate_hz, plan.input_words),
-                         rig::db::Stream::from_c3x_words(rig::db::StreamKind::kBoard, src.rate_hz, cap.output_words),
-                         rig::db::Stream::from_doubles(rig::db::StreamKind::kReference, src.rate_hz, scores.reference)};
+                         rig::db::Stream::from_c3x_words(rig::db::StreamKind::kBoard, src.rate_hz,
+                                                         std::span(cap.output_words).first(cap.valid_samples))};
+    if (!scores.reference.empty())
+      artifacts.streams.push_back(
+          rig::db::Stream::from_doubles(rig::db::StreamKind::kReference, src.rate_hz, scores.reference));
   } catch (const PhaseError& e) {
     fail(e.phase(), e.what(), e.kind());
   } catch (const drivers::LinkError& e) {

@@ -16,8 +16,13 @@
 
 class BoardInProcess {
  public:
-  explicit BoardInProcess(vc33::BoardOptions options = {})
-      : board_(std::move(options), std::make_shared<spdlog::logger>("board", std::make_shared<spdlog::sinks::null_sink_mt>())) {}
+  // `options.reset_after_samples` reboots the board once; `reboot_every` > 0 makes every boot
+  // reboot after that many samples (a board that keeps resetting).
+  explicit BoardInProcess(vc33::BoardOptions options = {}, std::uint64_t reboot_every = 0)
+      : options_(options), reboot_every_(reboot_every) {
+    if (reboot_every_) options_.reset_after_samples = reboot_every_;
+    board_ = std::make_unique<vc33::Board>(options_, log_);
+  }
   ~BoardInProcess() { stop(); }
   BoardInProcess(const BoardInProcess&) = delete;
   BoardInProcess& operator=(const BoardInProcess&) = delete;
@@ -35,7 +40,7 @@ class BoardInProcess {
       return std::unique_ptr<drivers::Transport>(std::move(host));
     };
   }
-  const vc33::Board& board() const { return board_; }
+  const vc33::Board& board() const { return *board_; }
 
  private:
   void stop() {
@@ -43,25 +48,42 @@ class BoardInProcess {
     if (thread_.joinable()) thread_.join();
   }
   void flush() {
-    const auto out = board_.pending_output();
+    const auto out = board_->pending_output();
     if (out.empty()) return;
     (void)end_->write(out, 1000);
-    board_.take_output(out.size());
+    board_->take_output(out.size());
+  }
+  // The emulator's board reboots once (reset_after_samples); for the next reboot, a board in the
+  // state that boot left (its boot HELLO is already on the line) that will reboot again.
+  void arm_next_reboot() {
+    if (!reboot_every_ || board_->boot_count() == options_.boot_count) return;
+    flush();
+    vc33::BoardOptions next = options_;
+    next.boot_count = board_->boot_count();
+    options_ = next;
+    board_ = std::make_unique<vc33::Board>(next, log_);
+    board_->power_on();
+    board_->discard_output();
   }
   void serve() {
-    board_.power_on();
+    board_->power_on();
     flush();
     std::vector<std::uint8_t> buf(4096);
     while (!stop_) {
       const drivers::IoResult r = end_->read(buf, 5);
       if (r.status == drivers::IoStatus::closed || r.status == drivers::IoStatus::error) return;
       if (r.status != drivers::IoStatus::data) continue;
-      (void)board_.receive(std::span<const std::uint8_t>(buf.data(), r.bytes));
+      (void)board_->receive(std::span<const std::uint8_t>(buf.data(), r.bytes));
       flush();
+      arm_next_reboot();
     }
   }
 
-  vc33::Board board_;
+  std::shared_ptr<spdlog::logger> log_ =
+      std::make_shared<spdlog::logger>("board", std::make_shared<spdlog::sinks::null_sink_mt>());
+  vc33::BoardOptions options_;
+  std::uint64_t reboot_every_ = 0;
+  std::unique_ptr<vc33::Board> board_;
   std::unique_ptr<drivers::LoopbackTransport> end_;
   std::thread thread_;
   std::atomic<bool> stop_{false};

@@ -137,6 +137,29 @@ TEST_F(InProcess, ResettingBoardIsRepairedAndJudged) {
   EXPECT_EQ(metric(o, "link_restarts")->value, 1.0);
 }
 
+TEST_F(InProcess, BoardThatKeepsResettingFailsOnBoardResets) {
+  BoardInProcess board({}, 1500);  // reboots every 1500 samples: each restart from 0 dies again
+  const RunOutcome o = run(scenario_text(kCriteria), board);
+  ASSERT_EQ(o.status, RunOutcome::Status::Failed) << o.reason;  // a board defect (exit 1), not a link error
+  const auto* resets = criterion(o, "board_resets");
+  ASSERT_TRUE(resets);
+  EXPECT_FALSE(resets->pass);
+  EXPECT_EQ(resets->value, 3.0);  // the reset, two restarts, the reset that ended it
+  EXPECT_NE(o.reason.find("board_resets = 3 resets, limit <= 0"), std::string::npos) << o.reason;
+  EXPECT_NE(o.reason.find("variance_reduction was not measured (limit >= 10): the board's output stops at sample"),
+            std::string::npos)
+      << o.reason;
+  auto d = db();
+  EXPECT_EQ(d.get_run(o.run_id)->status, rig::db::RunStatus::kFailed);
+  EXPECT_LT(d.get_stream(o.run_id, rig::db::StreamKind::kBoard).size(), 6000u);  // only the valid output
+
+  // A scenario with no criterion the cut-short run can fail cannot pass: it is an error.
+  BoardInProcess again({}, 1500);
+  const RunOutcome e = run(scenario_text("samples_per_second_min = 1\n"), again);
+  EXPECT_EQ(e.status, RunOutcome::Status::Error);
+  EXPECT_EQ(e.error_kind, drivers::ErrorKind::board_reset);
+}
+
 TEST_F(InProcess, CpuBudgetFollowsTheBoardsClock) {
   vc33::BoardOptions opts;
   opts.cpu_hz = 2000;  // 1000 instruction cycles/s: far too slow for 100 samples/s
