@@ -146,5 +146,5 @@ TEST(MetricRegistry, DocsMetricsMdIsTheRegistry) {
   ASSERT_NE(b, std::string::npos) << "docs/metrics.md lost its generated block";
   ASSERT_NE(e, std::string::npos);
   EXPECT_EQ(doc.substr(b + begin.size(), e - b - begin.size()), metrics_markdown())
-      << "docs/metrics.md disagrees with the registry: regenerate the block with `rig metrics --markdown`";
+      << "docs/metrics.md disagrees with the registry: regenerate it: scripts/update-metrics-doc.sh";
 }
