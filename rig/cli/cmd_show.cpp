@@ -70,8 +70,11 @@ int show(const ShowOpts& o) {
                "recovered from the reason)\n");
 
   const auto n = count_criteria(criteria);
-  fmt::print("\ncriteria: {} of {} passed{}\n", n.passed, n.total,
-             n.marginal ? fmt::format(" ({} marginal)", n.marginal) : std::string());
+  if (n.total)
+    fmt::print("\ncriteria: {} of {} passed{}\n", n.passed, n.total,
+               n.marginal ? fmt::format(" ({} marginal)", n.marginal) : std::string());
+  else
+    fmt::print("\ncriteria: none recorded\n");
   if (!criteria.empty()) {
     fmt::print("{:<28}  {:>14}  {:<12}  {:<22}  {:<8}  {}\n", "criterion", "value", "unit", "limit", "verdict", "keys");
     for (const auto& c : criteria) {
@@ -82,7 +85,7 @@ int show(const ShowOpts& o) {
                  c.limit_text(), c.pass ? (c.marginal ? "MARGINAL" : "PASS") : "FAIL", keys);
     }
   }
-  fmt::print("\n{:<28}  {:>14}  {:<12}  {}\n", "metric", "value", "unit", "group");
+  if (!metrics.empty()) fmt::print("\n{:<28}  {:>14}  {:<12}  {}\n", "metric", "value", "unit", "group");
   for (const auto& m : metrics)
     fmt::print("{:<28}  {:>14}  {:<12}  {}\n", m.name, value_text(m.value), m.unit.empty() ? "-" : m.unit,
                m.group.empty() ? "-" : m.group);
