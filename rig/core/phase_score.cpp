@@ -282,6 +282,14 @@ void score_incomplete(const ScoreInput& in, MetricSheet& sheet) {
     if (!sheet.find(m.name)) sheet.explain_absent(m.name, why);
 }
 
+void judge_all(const ScoreInput& in, const MetricSheet& sheet, Scores& out) {
+  for (const auto& c : in.scenario.acceptance) {
+    out.criteria.push_back(judge(c, sheet));
+    if (!out.criteria.back().pass) out.failures.push_back(failure_text(out.criteria.back(), sheet));
+  }
+  out.metrics = sheet.metrics();
+}
+
 }  // namespace
 
 Scores score_phase(const ScoreInput& in) {
@@ -290,16 +298,12 @@ Scores score_phase(const ScoreInput& in) {
   if (in.capture.output_words.size() != words.size())
     throw PhaseError(Phase::score, fmt::format("captured {} output words for {} inputs", in.capture.output_words.size(),
                                                words.size()));
-  if (in.capture.valid_samples < words.size()) {
+  if (!in.capture.stopped.empty()) {
     MetricSheet sheet(in.source.unit);
     score_incomplete(in, sheet);
-    for (const auto& c : in.scenario.acceptance) {
-      out.criteria.push_back(judge(c, sheet));
-      if (!out.criteria.back().pass) out.failures.push_back(failure_text(out.criteria.back(), sheet));
-    }
+    judge_all(in, sheet, out);
     if (out.failures.empty())  // a cut-short run never passes: with no criterion to fail it, it is an error
       throw PhaseError(Phase::stream, in.capture.stopped, drivers::ErrorKind::board_reset);
-    out.metrics = sheet.metrics();
     out.table2 = {NAN, NAN, NAN, NAN, NAN, NAN};
     return out;
   }
@@ -317,11 +321,7 @@ Scores score_phase(const ScoreInput& in) {
   score_dynamics(in, s, sheet);
   score_health(in, sheet);
   score_link(in, sheet);
-  for (const auto& c : in.scenario.acceptance) {
-    out.criteria.push_back(judge(c, sheet));
-    if (!out.criteria.back().pass) out.failures.push_back(failure_text(out.criteria.back(), sheet));
-  }
-  out.metrics = sheet.metrics();
+  judge_all(in, sheet, out);
   return out;
 }
 

@@ -160,11 +160,11 @@ BoardLink connect_phase(const Scenario& scenario, const Plan& plan, const Connec
 
 struct Capture {
   std::vector<std::uint32_t> output_words;
-  // Output words [0, valid_samples) are the board's. Fewer than the input when the board kept
-  // rebooting and the link gave up restarting: a board defect the score phase judges
-  // (board_resets), not a link error; `stopped` says where and why.
-  std::size_t valid_samples = 0;
+  // Empty: the capture is complete. Else the board kept rebooting and the link gave up
+  // restarting (a board defect the score phase judges: board_resets, not a link error): why, and
+  // only output words [0, valid_samples) are the board's.
   std::string stopped;
+  std::size_t valid_samples = 0;
   drivers::LinkStats stats;
   std::vector<std::string> events;
   std::optional<std::uint32_t> end_fault_flags;  // STATUS fault_flags after the stream

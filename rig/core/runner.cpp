@@ -114,7 +114,9 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& options, const Run
     artifacts.link_stats = cap.link_json;
     artifacts.streams = {rig::db::Stream::from_c3x_words(rig::db::StreamKind::kRaw, src.rate_hz, plan.input_words),
                          rig::db::Stream::from_c3x_words(rig::db::StreamKind::kBoard, src.rate_hz,
-                                                         std::span(cap.output_words).first(cap.valid_samples))};
+                                                         std::span(cap.output_words)
+                                                             .first(cap.stopped.empty() ? cap.output_words.size()
+                                                                                        : cap.valid_samples))};
     if (!scores.reference.empty())
       artifacts.streams.push_back(
           rig::db::Stream::from_doubles(rig::db::StreamKind::kReference, src.rate_hz, scores.reference));
