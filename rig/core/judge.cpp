@@ -85,7 +85,9 @@ rig::db::CriterionRecord judge(const Criterion& c, const MetricSheet& sheet) {
 }
 
 std::string failure_text(const rig::db::CriterionRecord& r, const MetricSheet& sheet) {
-  if (!std::isnan(r.value)) return fmt::format("{} = {:.6g} {}, limit {}", r.metric, r.value, r.unit, r.limit_text());
+  if (!std::isnan(r.value))  // a dimensionless value ("1") is written without its unit
+    return fmt::format("{} = {:.6g}{}, limit {}", r.metric, r.value, r.unit == "1" || r.unit.empty() ? "" : " " + r.unit,
+                       r.limit_text());
   const std::string why = sheet.why_not_measured(r.metric);
   return fmt::format("{} was not measured (limit {}){}", r.metric, r.limit_text(), why.empty() ? "" : ": " + why);
 }

@@ -43,7 +43,8 @@ class MetricSheet {
 // Marginal: passed, but within the metric's marginal band of a limit.
 rig::db::CriterionRecord judge(const Criterion& criterion, const MetricSheet& sheet);
 
-// "tracking_gain = 0.988038 1, limit within [0.995, 1.1]" or "... was not measured (why)".
+// "tracking_gain = 0.988038, limit within [0.995, 1.1]", "board_resets = 1 resets, limit <= 0", or
+// "... was not measured (limit ...): why".
 std::string failure_text(const rig::db::CriterionRecord& verdict, const MetricSheet& sheet);
 
 }  // namespace rig::core

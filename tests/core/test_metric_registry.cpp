@@ -110,7 +110,7 @@ TEST(MetricRegistry, VerdictsOfEveryComparator) {
   auto within = judge(crit("tracking_gain", Comparator::within, 0.995, 1.1), sheet);
   EXPECT_FALSE(within.pass);  // one side fails: the criterion fails
   EXPECT_EQ(within.limit_text(), "within [0.995, 1.1]");
-  EXPECT_EQ(failure_text(within, sheet), "tracking_gain = 0.988278 1, limit within [0.995, 1.1]");
+  EXPECT_EQ(failure_text(within, sheet), "tracking_gain = 0.988278, limit within [0.995, 1.1]");
   within = judge(crit("tracking_gain", Comparator::within, 0.9, 1.1), sheet);
   EXPECT_TRUE(within.pass);
   EXPECT_FALSE(within.marginal);  // 0.088 from the lower edge, band 0.2, marginal band 0.02

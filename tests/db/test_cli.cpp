@@ -62,7 +62,7 @@ std::int64_t populate(const std::string& path) {
   const auto gain_run = db.begin_run(gain_info);
   RunResult failed;
   failed.status = RunStatus::kFailed;
-  failed.reason = "tracking_gain = 0.988278 1, limit within [0.995, 1.1]";
+  failed.reason = "tracking_gain = 0.988278, limit within [0.995, 1.1]";
   failed.metrics = {{"tracking_gain", 0.988278, "1", "dynamics", nullptr}};
   failed.criteria = {criterion("tracking_gain", "within", 0.995, 1.1, 0.988278, false, false, "1"),
                      criterion("max_reference_deviation", "<=", std::nullopt, 1e-5, 2.4e-7, true, false, "deg/s")};

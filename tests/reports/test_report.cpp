@@ -157,7 +157,7 @@ std::int64_t add_gain_run(ResultsDb& db, double gain) {
   r.criteria = {criterion("tracking_gain", "within", 0.995, 1.1, gain, "1"),
                 criterion("max_reference_deviation", "<=", std::nullopt, 1e-5, 2.4e-7, "deg/s")};
   r.status = r.criteria[0].pass ? RunStatus::kPassed : RunStatus::kFailed;
-  r.reason = r.criteria[0].pass ? "" : fmt::format("tracking_gain = {} 1, limit within [0.995, 1.1]", gain);
+  r.reason = r.criteria[0].pass ? "" : fmt::format("tracking_gain = {}, limit within [0.995, 1.1]", gain);
   db.finish_run(id, r);
   return id;
 }
