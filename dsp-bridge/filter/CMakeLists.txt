@@ -2,12 +2,15 @@
 # that coexist in one host binary: kf_dbl_ (double reference), kf_f32_ (IEEE single),
 # kf_c3x_ (TMS320C3x model through dsp_c3x). The fourth, kf_nat_ (TI compiler, float = C3x
 # float), is only compiled here as a portability check. dsp_filter_host: the C++ host side
-# (filter design, reference and modelled runners). Docs: docs/filter.md.
-add_library(dsp_filter STATIC kf_dbl.c kf_f32.c kf_c3x.c)
+# (filter design, reference and modelled runners). kf_fast.cpp: the host-only fast exact loops
+# of the fixed-gain phase behind kf_<v>_run (C++20; never part of the board build).
+# Docs: docs/filter.md.
+add_library(dsp_filter STATIC kf_dbl.c kf_f32.c kf_c3x.c kf_fast.cpp)
 add_library(dsp::filter ALIAS dsp_filter)
 target_include_directories(dsp_filter PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(dsp_filter PUBLIC dsp_c3x dsp_platform PRIVATE rig_warnings)
-target_compile_options(dsp_filter PRIVATE $<$<C_COMPILER_ID:GNU,Clang>:-pedantic -Wdeclaration-after-statement>)
+target_compile_options(dsp_filter PRIVATE
+  $<$<AND:$<COMPILE_LANGUAGE:C>,$<C_COMPILER_ID:GNU,Clang>>:-pedantic -Wdeclaration-after-statement>)
 
 # The board variant: compiled (never linked on the host) so a C89 slip shows up here, not at TI.
 add_library(dsp_filter_native_check OBJECT kf_nat.c)

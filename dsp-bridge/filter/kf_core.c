@@ -44,6 +44,15 @@
 #include "c3x_float.h"
 #endif
 
+/* Host builds only (the kf_dbl/f32/c3x.c wrappers): kf_<v>_run hands the fixed-gain phase to
+ * the fast exact loops of kf_fast.cpp. Never defined for the board (KF_ARITH_NATIVE). */
+#ifdef KF_HOST_FAST
+#if KF_ARITH == KF_ARITH_NATIVE
+#error "KF_HOST_FAST is for the host arithmetics only"
+#endif
+#include "kf_fast.h"
+#endif
+
 /* Per-step context: the flags the arithmetic raised and the modelled cycle count. */
 typedef struct kf_ctx {
     unsigned flags;
@@ -460,5 +469,45 @@ void KF_FN(snapshot)(const KF_STATE *s, kf_snapshot *out)
         for (j = 0; j < 4u; ++j) {
             out->P[i][j] = mem_to_value(s->P[i][j]);
         }
+    }
+}
+
+int KF_FN(fixed_gain)(const KF_STATE *s)
+{
+    /* the condition under which kf_step_core takes its fixed-gain branch */
+    return s->configured && s->n - 1u < KF_MAX_STATE && (s->form == KF_FORM_STEADY || s->p_fixed);
+}
+
+/* A fixed-gain step's modelled cycles depend only on the form and n (every count in that branch
+ * is unconditional), so after one such step the rest of the run costs that many per sample. */
+dsp_u32 KF_FN(run)(KF_STATE *s, const dsp_u32 *in, dsp_u32 *out, dsp_u32 count)
+{
+    dsp_u32 i, total = 0;
+    for (i = 0; i < count; ++i) {
+#ifdef KF_HOST_FAST
+        if (KF_FN(fixed_gain)(s)) {
+            out[i] = KF_FN(step)(s, in[i]);
+            KF_FN(fixed_gain_run)(s, in + i + 1u, out + i + 1u, count - i - 1u);
+            return (total + s->cycles * (count - i)) & DSP_U32_MASK;
+        }
+#endif
+        out[i] = KF_FN(step)(s, in[i]);
+        total = (total + s->cycles) & DSP_U32_MASK;
+    }
+    return total;
+}
+
+void KF_FN(run_values)(KF_STATE *s, const double *in, double *out, dsp_u32 count)
+{
+    dsp_u32 i;
+    for (i = 0; i < count; ++i) {
+#ifdef KF_HOST_FAST
+        if (KF_FN(fixed_gain)(s)) {
+            out[i] = KF_FN(step_value)(s, in[i]);
+            KF_FN(fixed_gain_run_values)(s, in + i + 1u, out + i + 1u, count - i - 1u);
+            return;
+        }
+#endif
+        out[i] = KF_FN(step_value)(s, in[i]);
     }
 }

@@ -23,6 +23,15 @@
  *   dsp_u32 kf_<v>_cycles(const kf_<v>_state *s);            modelled C3x cycles of the last step
  *                                                            (kf_c3x_ only; 0 in other variants)
  *   void    kf_<v>_snapshot(const kf_<v>_state *s, kf_snapshot *out);   state for tests/host
+ *   dsp_u32 kf_<v>_run(kf_<v>_state *s, const dsp_u32 *in, dsp_u32 *out, dsp_u32 count);
+ *           count samples in a row, exactly as count kf_<v>_step calls (out[i], state, faults,
+ *           last cycles); returns the sum of the steps' modelled cycles (mod 2^32). in and out
+ *           may be the same array. The host builds (dbl, f32, c3x) take a fast exact loop in the
+ *           fixed-gain phase (kf_fast.h); the board build is the plain loop.
+ *   void    kf_<v>_run_values(kf_<v>_state *s, const double *in, double *out, dsp_u32 count);
+ *           the same for kf_<v>_step_value
+ *   int     kf_<v>_fixed_gain(const kf_<v>_state *s);   1 when the next step runs with a fixed
+ *           gain: configured, and form STEADY or the covariance at its fixed point (p_fixed)
  *
  * Filter (docs/filter.md): the input z(k) is de-trended, u = z - m(k) with
  * m(k) = bias + trend1*t + trend2*t^2, t = k*dt (k = sample index since reset); the state-space
@@ -132,7 +141,12 @@ typedef struct kf_nat_state { KF_STATE_BODY(float) } kf_nat_state;
     double kf_##v##_step_value(kf_##v##_state *s, double z);                     \
     dsp_u32 kf_##v##_faults(const kf_##v##_state *s);                            \
     dsp_u32 kf_##v##_cycles(const kf_##v##_state *s);                            \
-    void kf_##v##_snapshot(const kf_##v##_state *s, kf_snapshot *out);
+    void kf_##v##_snapshot(const kf_##v##_state *s, kf_snapshot *out);          \
+    dsp_u32 kf_##v##_run(kf_##v##_state *s, const dsp_u32 *in, dsp_u32 *out,     \
+                         dsp_u32 count);                                         \
+    void kf_##v##_run_values(kf_##v##_state *s, const double *in, double *out,   \
+                             dsp_u32 count);                                     \
+    int kf_##v##_fixed_gain(const kf_##v##_state *s);
 
 KF_DECLARE_VARIANT(dbl)
 KF_DECLARE_VARIANT(f32)

@@ -7,6 +7,7 @@
 
 #include <Eigen/Eigenvalues>
 
+#include "c3x_fast.hpp"
 #include "c3x_float.h"
 
 namespace dsp::filter {
@@ -150,9 +151,17 @@ ReferenceFilter::ReferenceFilter(const kf_config& config) {
 
 double ReferenceFilter::in_value(std::uint32_t word) { return c3x_to_double(word); }
 
+// = step() per word: the words are converted by the exact fast conversion (c3x_fast.hpp, equal
+// to c3x_to_double) a block at a time, and the block goes through kf_dbl_run_values.
 std::vector<double> ReferenceFilter::run(std::span<const std::uint32_t> in_words) {
   std::vector<double> out(in_words.size());
-  for (std::size_t i = 0; i < in_words.size(); ++i) out[i] = step(in_words[i]);
+  constexpr std::size_t kBlock = 1024;
+  double values[kBlock];
+  for (std::size_t i = 0; i < in_words.size(); i += kBlock) {
+    const std::size_t n = std::min(kBlock, in_words.size() - i);
+    for (std::size_t j = 0; j < n; ++j) values[j] = dsp::c3x::to_double(in_words[i + j]);
+    kf_dbl_run_values(&state_, values, out.data() + i, static_cast<dsp_u32>(n));
+  }
   return out;
 }
 
@@ -185,10 +194,27 @@ std::uint32_t ModelledFilter::step(std::uint32_t in_word) {
   return out;
 }
 
+// = step() per word. kf_<v>_run does the work; the transient (while the gain is not yet fixed)
+// goes step by step so that max_cycles sees each step, after that every step costs the same
+// cycles (kf_core.h), so the last one is also the largest of a block. Blocks of 2^16 samples
+// keep kf_c3x_run's 32-bit cycle sum from wrapping (a step costs well under 2^16 cycles).
 std::vector<std::uint32_t> ModelledFilter::run(std::span<const std::uint32_t> in_words) {
-  std::vector<std::uint32_t> out;
-  out.reserve(in_words.size());
-  for (std::uint32_t w : in_words) out.push_back(step(w));
+  std::vector<std::uint32_t> out(in_words.size());
+  constexpr std::size_t kBlock = std::size_t{1} << 16;
+  std::size_t i = 0;
+  if (arithmetic_ == Arithmetic::c3x) {
+    for (; i < in_words.size() && !kf_c3x_fixed_gain(&c3x_); ++i) out[i] = step(in_words[i]);
+  }
+  for (; i < in_words.size(); i += kBlock) {
+    const auto n = static_cast<dsp_u32>(std::min(kBlock, in_words.size() - i));
+    if (arithmetic_ != Arithmetic::c3x) {
+      kf_f32_run(&f32_, in_words.data() + i, out.data() + i, n);
+      continue;
+    }
+    total_cycles_ += kf_c3x_run(&c3x_, in_words.data() + i, out.data() + i, n);
+    last_cycles_ = kf_c3x_cycles(&c3x_);
+    max_cycles_ = std::max(max_cycles_, last_cycles_);
+  }
   return out;
 }
 
