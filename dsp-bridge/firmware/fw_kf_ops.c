@@ -39,14 +39,8 @@ static void fw_kf_copy_config(const wire_configure *w, kf_config *k)
     static dsp_u32 fw_kf_##v##_step_batch(void *filter, const dsp_u32 *in, dsp_u32 *out,   \
                                           unsigned n)                                      \
     {                                                                                      \
-        kf_##v##_state *s = (kf_##v##_state *)filter;                                      \
-        dsp_u32 cycles = 0u;                                                               \
-        unsigned i;                                                                        \
-        for (i = 0u; i < n; ++i) {                                                         \
-            out[i] = kf_##v##_step(s, in[i]);                                              \
-            cycles = (cycles + kf_##v##_cycles(s)) & DSP_U32_MASK;                         \
-        }                                                                                  \
-        return cycles;                                                                     \
+        /* = kf_<v>_step per sample, summing kf_<v>_cycles (kf_core.h) */                  \
+        return kf_##v##_run((kf_##v##_state *)filter, in, out, (dsp_u32)n);                \
     }                                                                                      \
     static dsp_u32 fw_kf_##v##_faults(const void *filter)                                  \
     {                                                                                      \
