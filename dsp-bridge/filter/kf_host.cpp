@@ -155,6 +155,14 @@ double ReferenceFilter::in_value(std::uint32_t word) { return c3x_to_double(word
 // to c3x_to_double) a block at a time, and the block goes through kf_dbl_run_values.
 std::vector<double> ReferenceFilter::run(std::span<const std::uint32_t> in_words) {
   std::vector<double> out(in_words.size());
+  run(in_words, out);
+  return out;
+}
+
+void ReferenceFilter::run(std::span<const std::uint32_t> in_words, std::span<double> out) {
+  if (out.size() != in_words.size())
+    throw std::invalid_argument("ReferenceFilter::run: " + std::to_string(in_words.size()) + " input words but room for " +
+                                std::to_string(out.size()) + " outputs");
   constexpr std::size_t kBlock = 1024;
   double values[kBlock];
   for (std::size_t i = 0; i < in_words.size(); i += kBlock) {
@@ -162,7 +170,6 @@ std::vector<double> ReferenceFilter::run(std::span<const std::uint32_t> in_words
     for (std::size_t j = 0; j < n; ++j) values[j] = dsp::c3x::to_double(in_words[i + j]);
     kf_dbl_run_values(&state_, values, out.data() + i, static_cast<dsp_u32>(n));
   }
-  return out;
 }
 
 kf_snapshot ReferenceFilter::snapshot() const {

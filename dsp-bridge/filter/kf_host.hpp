@@ -72,6 +72,8 @@ class ReferenceFilter {
   void reset() { kf_dbl_reset(&state_); }
   double step(std::uint32_t in_word) { return kf_dbl_step_value(&state_, in_value(in_word)); }
   std::vector<double> run(std::span<const std::uint32_t> in_words);
+  // The same into a caller's buffer; out.size() must equal in_words.size() (std::invalid_argument).
+  void run(std::span<const std::uint32_t> in_words, std::span<double> out);
   std::uint32_t faults() const { return kf_dbl_faults(&state_); }
   kf_snapshot snapshot() const;
 

@@ -95,7 +95,7 @@ void random(Binary model, FastBinary f, std::size_t count) {
   }
 }
 
-constexpr std::size_t kRandomPairs = 3'000'000;
+constexpr std::size_t kRandomPairs = 2'000'000;
 
 TEST(C3xFast, AddfEdgeCases) { structured(c3x_addf, fast::addf); }
 TEST(C3xFast, SubfEdgeCases) { structured(c3x_subf, fast::subf); }

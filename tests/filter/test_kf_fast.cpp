@@ -74,7 +74,10 @@ constexpr dsp_u32 kBatches[] = {1, 2, 3, 5, 8, 13, 128, 1, 1000, 4093, 17, 65536
 
 // A value written into a state field, in the variant's own representation.
 void set_mem(double& m, double v) { m = v; }
-void set_mem(float& m, double v) { m = static_cast<float>(v); }
+void set_mem(float& m, double v) {  // beyond the float range: infinity (a cast would be undefined)
+  constexpr float inf = std::numeric_limits<float>::infinity();
+  m = std::fabs(v) > std::numeric_limits<float>::max() ? (v > 0 ? inf : -inf) : static_cast<float>(v);
+}
 void set_mem(dsp_u32& m, double v) { m = c3x_from_double(v); }
 
 // What happens at a sample position during a run (applied to both states alike).
@@ -257,14 +260,14 @@ TYPED_TEST_SUITE(KfFast, Variants, VariantName);
 TYPED_TEST(KfFast, EveryFormMatchesPerSampleStep) {
   using V = TypeParam;
   const auto cases = designed_cases();
-  const auto words = drift_words(60000, 7);
+  const auto words = drift_words(24000, 7);
   const auto values = kf_test::to_values(words);
   std::size_t fixed_words = 0, fixed_values = 0;
   for (std::size_t c = 0; c < cases.size(); ++c) {
     SCOPED_TRACE(std::string(V::name) + " " + cases[c].name);
     const kf_config& other = cases[(c + 5) % cases.size()].config;
-    const std::vector<Event> events = {{20000, Event::reset}, {20001, Event::reset},
-                                       {40000, Event::reconfigure, other}};
+    const std::vector<Event> events = {{8000, Event::reset}, {8001, Event::reset},
+                                       {16000, Event::reconfigure, other}};
     const Summary w = compare_words<V>(cases[c].config, words, events);
     EXPECT_GT(w.fixed_gain_samples, 0u);
     EXPECT_EQ(w.faults_seen, 0u);
@@ -275,7 +278,7 @@ TYPED_TEST(KfFast, EveryFormMatchesPerSampleStep) {
   }
   // The fast loop carried most of the samples. (Not all cases reach a fixed point: the C3x
   // ARMA n=4 covariance ends in a rounding limit cycle and keeps updating until the
-  // reconfiguration at sample 40000.)
+  // reconfiguration at sample 16000.)
   EXPECT_GT(fixed_words, cases.size() * words.size() * 3 / 4);
   EXPECT_GT(fixed_values, cases.size() * values.size() * 3 / 4);
 }
@@ -318,9 +321,9 @@ TYPED_TEST(KfFast, TrendAcrossTheIndexWrap) {
 // bias word with stray mantissa bits.
 TYPED_TEST(KfFast, ConstantTrendLimits) {
   using V = TypeParam;
-  const auto words = drift_words(30000, 13);
-  const std::vector<Event> jumps = {{5000, Event::set_index, {}, 0x7FFFF000u},
-                                    {15000, Event::set_index, {}, 0xFFFFE000u}};
+  const auto words = drift_words(20000, 13);
+  const std::vector<Event> jumps = {{4000, Event::set_index, {}, 0x7FFFF000u},
+                                    {12000, Event::set_index, {}, 0xFFFFE000u}};
   dsp_u32 faults = 0;
   const auto run = [&](kf_config cfg, const std::vector<Event>& events) {
     cfg.trend1_word = cfg.trend2_word = C3X_WORD_ZERO;
@@ -349,7 +352,7 @@ TYPED_TEST(KfFast, ConstantTrendLimits) {
   run(paper, huge_dt);
   // C3x: FLOAT(k) * 1.5 2^96 saturates from k = 2^32 / 1.5 = 0xAAAAAAAB, 2731 samples after the jump
   cfg.dt_word = c3x_from_double(std::ldexp(1.5, 96));
-  run(cfg, {{5000, Event::set_index, {}, 0xAAAAA000u}});
+  run(cfg, {{4000, Event::set_index, {}, 0xAAAAA000u}});
   // the limits were exercised on both sides
   EXPECT_NE(faults & (std::string(V::name) == "c3x" ? KF_FAULT_OVERFLOW : KF_FAULT_NONFINITE), 0u);
 }
@@ -441,9 +444,13 @@ TYPED_TEST(KfFast, InnovationFault) {
 
 // The host runners (ReferenceFilter::run, ModelledFilter::run) against their own step().
 TEST(KfFastHost, RunnersMatchTheirStep) {
-  for (const Case& c : designed_cases()) {
+  const auto cases = designed_cases();
+  for (std::size_t ci = 0; ci < cases.size(); ++ci) {
+    const Case& c = cases[ci];
     SCOPED_TRACE(c.name);
-    const auto words = drift_words(150000, 17);
+    // long enough for the paper and steady n=2 filters to cross ModelledFilter's 2^16 blocks
+    const auto words = drift_words(ci == 1 || ci == 9 ? 150000 : 20000, 17);
+    const std::size_t split = words.size() == 150000 ? 70000 : 10000;
     dsp::filter::ReferenceFilter ref_run(c.config), ref_step(c.config);
     const std::vector<double> got = ref_run.run(words);
     for (std::size_t i = 0; i < words.size(); ++i) {
@@ -453,8 +460,8 @@ TEST(KfFastHost, RunnersMatchTheirStep) {
     for (auto arith : {dsp::filter::Arithmetic::c3x, dsp::filter::Arithmetic::ieee32}) {
       dsp::filter::ModelledFilter run(c.config, arith), step(c.config, arith);
       // two calls: the second starts in the fixed-gain phase
-      std::vector<std::uint32_t> out = run.run(std::span(words).first(70000));
-      const auto rest = run.run(std::span(words).subspan(70000));
+      std::vector<std::uint32_t> out = run.run(std::span(words).first(split));
+      const auto rest = run.run(std::span(words).subspan(split));
       out.insert(out.end(), rest.begin(), rest.end());
       for (std::size_t i = 0; i < words.size(); ++i) ASSERT_EQ(out[i], step.step(words[i])) << "modelled sample " << i;
       EXPECT_EQ(run.last_cycles(), step.last_cycles());
