@@ -1,10 +1,12 @@
-// Google Benchmark programs for the C3x float model: per-instruction cost and a scalar
-// Kalman-like update of the size the board filter runs per sample.
+// Google Benchmark programs for the C3x float model: per-instruction cost (the model and its
+// host-only fast exact versions) and a scalar Kalman-like update of the size the board filter
+// runs per sample.
 #include <benchmark/benchmark.h>
 
 #include <cstdint>
 #include <vector>
 
+#include "c3x_fast.hpp"
 #include "c3x_float.h"
 
 namespace {
@@ -36,6 +38,24 @@ BENCHMARK(BM_binary<c3x_addf>)->Name("addf");
 BENCHMARK(BM_binary<c3x_subf>)->Name("subf");
 BENCHMARK(BM_binary<c3x_mpyf>)->Name("mpyf");
 BENCHMARK(BM_binary<c3x_divf>)->Name("divf");
+
+// The host-only exact fast versions (c3x_fast.hpp), same operands. Throughput of independent
+// operations (the filter's chain is latency-bound; bench_filter measures that).
+template <dsp::c3x::Reg (*Op)(dsp::c3x::Reg, dsp::c3x::Reg, unsigned&)>
+void BM_fast_binary(benchmark::State& state) {
+  std::vector<dsp::c3x::Reg> v;
+  for (const c3x_ext& x : operands(1024)) v.push_back(dsp::c3x::to_reg(x));
+  unsigned flags = 0;
+  std::size_t i = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(Op(v[i & 1023], v[(i + 1) & 1023], flags));
+    ++i;
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()));
+}
+BENCHMARK(BM_fast_binary<dsp::c3x::addf>)->Name("fast_addf");
+BENCHMARK(BM_fast_binary<dsp::c3x::subf>)->Name("fast_subf");
+BENCHMARK(BM_fast_binary<dsp::c3x::mpyf>)->Name("fast_mpyf");
 
 void BM_rnd(benchmark::State& state) {
   const auto v = operands(1024);

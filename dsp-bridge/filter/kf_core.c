@@ -478,36 +478,66 @@ int KF_FN(fixed_gain)(const KF_STATE *s)
     return s->configured && s->n - 1u < KF_MAX_STATE && (s->form == KF_FORM_STEADY || s->p_fixed);
 }
 
-/* A fixed-gain step's modelled cycles depend only on the form and n (every count in that branch
- * is unconditional), so after one such step the rest of the run costs that many per sample. */
-dsp_u32 KF_FN(run)(KF_STATE *s, const dsp_u32 *in, dsp_u32 *out, dsp_u32 count)
+/* The exact value of a C3x word (for kf_<v>_run_words_values). */
+#if KF_ARITH == KF_ARITH_NATIVE
+static double kf_word_value(dsp_u32 w)
+{
+    kf_mem m;
+    word_to_mem(w, &m);
+    return mem_to_value(m);
+}
+#else
+static double kf_word_value(dsp_u32 w) { return c3x_to_double(w); }
+#endif
+
+/* The loop of the run entry points: input words (in_w) or values (in_v), output words (out_w)
+ * or values (out_v), the unused pointer of each pair null; words in and values out steps with
+ * the words' exact values. Returns the sum of the steps' cycles.
+ * Host builds: once a step starts with a fixed gain, the rest of the batch goes to the fast
+ * loop (kf_fast.h). A fixed-gain step's cycles depend only on the form and n (every count in
+ * that branch is unconditional), so each of the rest costs what that first one did. */
+static dsp_u32 kf_run_batch(KF_STATE *s, const dsp_u32 *in_w, const double *in_v, dsp_u32 *out_w,
+                            double *out_v, dsp_u32 count)
 {
     dsp_u32 i, total = 0;
     for (i = 0; i < count; ++i) {
 #ifdef KF_HOST_FAST
-        if (KF_FN(fixed_gain)(s)) {
-            out[i] = KF_FN(step)(s, in[i]);
-            KF_FN(fixed_gain_run)(s, in + i + 1u, out + i + 1u, count - i - 1u);
-            return (total + s->cycles * (count - i)) & DSP_U32_MASK;
+        int fixed = KF_FN(fixed_gain)(s);
+#endif
+        if (out_w != 0) {
+            out_w[i] = KF_FN(step)(s, in_w[i]);
+        } else {
+            out_v[i] = KF_FN(step_value)(s, in_v != 0 ? in_v[i] : kf_word_value(in_w[i]));
+        }
+        total = (total + s->cycles) & DSP_U32_MASK;
+#ifdef KF_HOST_FAST
+        if (fixed) {
+            dsp_u32 rest = count - i - 1u;
+            if (out_w != 0) {
+                KF_FN(fixed_gain_run)(s, in_w + i + 1u, out_w + i + 1u, rest);
+            } else if (in_v != 0) {
+                KF_FN(fixed_gain_run_values)(s, in_v + i + 1u, out_v + i + 1u, rest);
+            } else {
+                KF_FN(fixed_gain_run_words_values)(s, in_w + i + 1u, out_v + i + 1u, rest);
+            }
+            return (total + s->cycles * rest) & DSP_U32_MASK;
         }
 #endif
-        out[i] = KF_FN(step)(s, in[i]);
-        total = (total + s->cycles) & DSP_U32_MASK;
     }
     return total;
 }
 
+dsp_u32 KF_FN(run)(KF_STATE *s, const dsp_u32 *in, dsp_u32 *out, dsp_u32 count)
+{
+    return kf_run_batch(s, in, 0, out, 0, count);
+}
+
 void KF_FN(run_values)(KF_STATE *s, const double *in, double *out, dsp_u32 count)
 {
-    dsp_u32 i;
-    for (i = 0; i < count; ++i) {
-#ifdef KF_HOST_FAST
-        if (KF_FN(fixed_gain)(s)) {
-            out[i] = KF_FN(step_value)(s, in[i]);
-            KF_FN(fixed_gain_run_values)(s, in + i + 1u, out + i + 1u, count - i - 1u);
-            return;
-        }
-#endif
-        out[i] = KF_FN(step_value)(s, in[i]);
-    }
+    (void)kf_run_batch(s, 0, in, 0, out, count);
+}
+
+void KF_FN(run_words_values)(KF_STATE *s, const dsp_u32 *in, double *out, dsp_u32 count)
+{
+    (void)kf_run_batch(s, in, 0, 0, out, count);
 }

@@ -30,6 +30,9 @@
  *           fixed-gain phase (kf_fast.h); the board build is the plain loop.
  *   void    kf_<v>_run_values(kf_<v>_state *s, const double *in, double *out, dsp_u32 count);
  *           the same for kf_<v>_step_value
+ *   void    kf_<v>_run_words_values(kf_<v>_state *s, const dsp_u32 *in, double *out, dsp_u32 count);
+ *           C3x words in, values out: kf_<v>_step_value of each word's exact value (the host's
+ *           reference over board input)
  *   int     kf_<v>_fixed_gain(const kf_<v>_state *s);   1 when the next step runs with a fixed
  *           gain: configured, and form STEADY or the covariance at its fixed point (p_fixed)
  *
@@ -146,6 +149,8 @@ typedef struct kf_nat_state { KF_STATE_BODY(float) } kf_nat_state;
                          dsp_u32 count);                                         \
     void kf_##v##_run_values(kf_##v##_state *s, const double *in, double *out,   \
                              dsp_u32 count);                                     \
+    void kf_##v##_run_words_values(kf_##v##_state *s, const dsp_u32 *in,         \
+                                   double *out, dsp_u32 count);                  \
     int kf_##v##_fixed_gain(const kf_##v##_state *s);
 
 KF_DECLARE_VARIANT(dbl)

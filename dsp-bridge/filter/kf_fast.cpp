@@ -16,6 +16,7 @@
 
 #include <cstdint>
 #include <cstring>
+#include <type_traits>
 
 #include "c3x_fast.hpp"
 #include "c3x_float.h"
@@ -100,11 +101,20 @@ struct C3xArith {
   unsigned flags = 0;  // C3X_FLAG_V / _UF, the same bits as KF_FAULT_OVERFLOW / _UNDERFLOW
 };
 
-// Words: C3x words in and out (kf_<v>_step); otherwise values (kf_<v>_step_value).
+// What goes in and out: C3x words (kf_<v>_step), values (kf_<v>_step_value), or words in and
+// values out (kf_<v>_step_value of the word's exact value).
+enum class Io { words, values, words_values };
+template <Io io>
+struct IoTypes {
+  using in = std::conditional_t<io == Io::values, double, dsp_u32>;
+  using out = std::conditional_t<io == Io::words, dsp_u32, double>;
+};
+
 // ConstantTrend: A::trend_is_constant(s) holds, so m is computed once (for the first sample)
 // instead of per sample.
-template <class A, unsigned N, bool Harvey, bool Words, bool ConstantTrend, class Io>
-void fixed_gain_loop(typename A::state* s, const Io* in, Io* out, dsp_u32 count) {
+template <class A, unsigned N, bool Harvey, Io io, bool ConstantTrend>
+void fixed_gain_loop(typename A::state* s, const typename IoTypes<io>::in* in, typename IoTypes<io>::out* out,
+                     dsp_u32 count) {
   using reg = typename A::reg;
   using mem = typename A::mem;
   A ar;
@@ -129,10 +139,12 @@ void fixed_gain_loop(typename A::state* s, const Io* in, Io* out, dsp_u32 count)
   }
   for (dsp_u32 j = 0; j < count; ++j) {
     mem zin;
-    if constexpr (Words) {
+    if constexpr (io == Io::words) {
       if (!A::word_in(in[j], zin)) faults |= KF_FAULT_NONFINITE;
-    } else {
+    } else if constexpr (io == Io::values) {
       zin = A::value_in(in[j]);
+    } else {
+      zin = A::value_in(dsp::c3x::to_double(in[j]));
     }
     const reg z = ar.ld(zin);
     reg m;
@@ -162,7 +174,7 @@ void fixed_gain_loop(typename A::state* s, const Io* in, Io* out, dsp_u32 count)
     const mem y = ar.st(ar.add(ar.ld(x[0]), m));
     index = (index + 1u) & DSP_U32_MASK;
     if (!A::finite(y) || !A::finite(x[0])) faults |= KF_FAULT_NONFINITE;
-    if constexpr (Words) {
+    if constexpr (io == Io::words) {
       out[j] = A::word_out(y);
     } else {
       out[j] = A::value_out(y);
@@ -173,49 +185,47 @@ void fixed_gain_loop(typename A::state* s, const Io* in, Io* out, dsp_u32 count)
   s->faults |= faults | static_cast<dsp_u32>(ar.flags);
 }
 
-template <class A, unsigned N, bool Words, class Io>
-void dispatch_n(typename A::state* s, const Io* in, Io* out, dsp_u32 count) {
+template <class A, unsigned N, Io io>
+void dispatch_n(typename A::state* s, const typename IoTypes<io>::in* in, typename IoTypes<io>::out* out,
+                dsp_u32 count) {
   const bool harvey = s->form != KF_FORM_PAPER;
   if (A::trend_is_constant(s)) {
-    return harvey ? fixed_gain_loop<A, N, true, Words, true>(s, in, out, count)
-                  : fixed_gain_loop<A, N, false, Words, true>(s, in, out, count);
+    return harvey ? fixed_gain_loop<A, N, true, io, true>(s, in, out, count)
+                  : fixed_gain_loop<A, N, false, io, true>(s, in, out, count);
   }
-  return harvey ? fixed_gain_loop<A, N, true, Words, false>(s, in, out, count)
-                : fixed_gain_loop<A, N, false, Words, false>(s, in, out, count);
+  return harvey ? fixed_gain_loop<A, N, true, io, false>(s, in, out, count)
+                : fixed_gain_loop<A, N, false, io, false>(s, in, out, count);
 }
 
-template <class A, bool Words, class Io>
-void dispatch(typename A::state* s, const Io* in, Io* out, dsp_u32 count) {
+template <class A, Io io>
+void dispatch(typename A::state* s, const typename IoTypes<io>::in* in, typename IoTypes<io>::out* out,
+              dsp_u32 count) {
   switch (s->n) {
-    case 1: return dispatch_n<A, 1, Words>(s, in, out, count);
-    case 2: return dispatch_n<A, 2, Words>(s, in, out, count);
-    case 3: return dispatch_n<A, 3, Words>(s, in, out, count);
-    case 4: return dispatch_n<A, 4, Words>(s, in, out, count);
+    case 1: return dispatch_n<A, 1, io>(s, in, out, count);
+    case 2: return dispatch_n<A, 2, io>(s, in, out, count);
+    case 3: return dispatch_n<A, 3, io>(s, in, out, count);
+    case 4: return dispatch_n<A, 4, io>(s, in, out, count);
     default: return;  // unreachable: kf_<v>_fixed_gain requires 1 <= n <= 4
   }
 }
 
 }  // namespace
 
+// The entry points of kf_fast.h, one set per variant.
+#define KF_FAST_ENTRIES(v, Arith)                                                                      \
+  void kf_##v##_fixed_gain_run(kf_##v##_state* s, const dsp_u32* in, dsp_u32* out, dsp_u32 count) {   \
+    dispatch<Arith, Io::words>(s, in, out, count);                                                     \
+  }                                                                                                    \
+  void kf_##v##_fixed_gain_run_values(kf_##v##_state* s, const double* in, double* out, dsp_u32 count) { \
+    dispatch<Arith, Io::values>(s, in, out, count);                                                    \
+  }                                                                                                    \
+  void kf_##v##_fixed_gain_run_words_values(kf_##v##_state* s, const dsp_u32* in, double* out,        \
+                                            dsp_u32 count) {                                           \
+    dispatch<Arith, Io::words_values>(s, in, out, count);                                              \
+  }
+
 extern "C" {
-
-void kf_dbl_fixed_gain_run(kf_dbl_state* s, const dsp_u32* in, dsp_u32* out, dsp_u32 count) {
-  dispatch<DoubleArith, true>(s, in, out, count);
-}
-void kf_dbl_fixed_gain_run_values(kf_dbl_state* s, const double* in, double* out, dsp_u32 count) {
-  dispatch<DoubleArith, false>(s, in, out, count);
-}
-void kf_f32_fixed_gain_run(kf_f32_state* s, const dsp_u32* in, dsp_u32* out, dsp_u32 count) {
-  dispatch<SingleArith, true>(s, in, out, count);
-}
-void kf_f32_fixed_gain_run_values(kf_f32_state* s, const double* in, double* out, dsp_u32 count) {
-  dispatch<SingleArith, false>(s, in, out, count);
-}
-void kf_c3x_fixed_gain_run(kf_c3x_state* s, const dsp_u32* in, dsp_u32* out, dsp_u32 count) {
-  dispatch<C3xArith, true>(s, in, out, count);
-}
-void kf_c3x_fixed_gain_run_values(kf_c3x_state* s, const double* in, double* out, dsp_u32 count) {
-  dispatch<C3xArith, false>(s, in, out, count);
-}
-
+KF_FAST_ENTRIES(dbl, DoubleArith)
+KF_FAST_ENTRIES(f32, SingleArith)
+KF_FAST_ENTRIES(c3x, C3xArith)
 }  // extern "C"

@@ -7,7 +7,6 @@
 
 #include <Eigen/Eigenvalues>
 
-#include "c3x_fast.hpp"
 #include "c3x_float.h"
 
 namespace dsp::filter {
@@ -151,24 +150,22 @@ ReferenceFilter::ReferenceFilter(const kf_config& config) {
 
 double ReferenceFilter::in_value(std::uint32_t word) { return c3x_to_double(word); }
 
-// = step() per word: the words are converted by the exact fast conversion (c3x_fast.hpp, equal
-// to c3x_to_double) a block at a time, and the block goes through kf_dbl_run_values.
 std::vector<double> ReferenceFilter::run(std::span<const std::uint32_t> in_words) {
   std::vector<double> out(in_words.size());
   run(in_words, out);
   return out;
 }
 
+// = step() per word (kf_dbl_run_words_values: step_value of the word's exact value), in blocks
+// that fit its 32-bit count.
 void ReferenceFilter::run(std::span<const std::uint32_t> in_words, std::span<double> out) {
   if (out.size() != in_words.size())
     throw std::invalid_argument("ReferenceFilter::run: " + std::to_string(in_words.size()) + " input words but room for " +
                                 std::to_string(out.size()) + " outputs");
-  constexpr std::size_t kBlock = 1024;
-  double values[kBlock];
+  constexpr std::size_t kBlock = std::size_t{1} << 30;
   for (std::size_t i = 0; i < in_words.size(); i += kBlock) {
-    const std::size_t n = std::min(kBlock, in_words.size() - i);
-    for (std::size_t j = 0; j < n; ++j) values[j] = dsp::c3x::to_double(in_words[i + j]);
-    kf_dbl_run_values(&state_, values, out.data() + i, static_cast<dsp_u32>(n));
+    const auto n = static_cast<dsp_u32>(std::min(kBlock, in_words.size() - i));
+    kf_dbl_run_words_values(&state_, in_words.data() + i, out.data() + i, n);
   }
 }
 

@@ -13,6 +13,7 @@
 #include <limits>
 #include <random>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -38,6 +39,9 @@ using dsp::filter::Form;
     static void run_values(state* s, const double* in, double* out, dsp_u32 n) {                   \
       kf_##v##_run_values(s, in, out, n);                                                          \
     }                                                                                              \
+    static void run_words_values(state* s, const dsp_u32* in, double* out, dsp_u32 n) {            \
+      kf_##v##_run_words_values(s, in, out, n);                                                    \
+    }                                                                                              \
     static dsp_u32 cycles(const state* s) { return kf_##v##_cycles(s); }                           \
     static int fixed_gain(const state* s) { return kf_##v##_fixed_gain(s); }                       \
   };
@@ -61,12 +65,6 @@ template <class S>
   KF_FIELD(index) KF_FIELD(p_fixed) KF_FIELD(faults) KF_FIELD(cycles)
 #undef KF_FIELD
   return ::testing::AssertionSuccess();
-}
-
-std::uint64_t bits(double v) {
-  std::uint64_t u;
-  std::memcpy(&u, &v, sizeof u);
-  return u;
 }
 
 // Batch sizes cycled through: single samples, odd sizes, the link's 128, large blocks.
@@ -104,18 +102,23 @@ void apply(const Event& e, typename V::state* s) {
   if (e.kind == Event::set_dt) set_mem(s->dt, e.dt);
 }
 
-// Runs `in` twice: per sample through V::step (the original path), and in batches through
-// V::run; compares every output word, the returned cycle sum, the last cycles and the whole
-// state after every batch. in_place: the batch run overwrites its input array.
-template <class V>
-Summary compare_words(const kf_config& cfg, const std::vector<std::uint32_t>& in, const std::vector<Event>& events,
-                      bool configured = true, bool in_place = false) {
+// Runs `in` twice: per sample through the original path (V::step for words, V::step_value for
+// values or for the words' exact values), and in batches through V::run / V::run_values /
+// V::run_words_values; compares every output (words, or doubles bit for bit), the whole state
+// after every batch and, for words, the returned cycle sum and the last cycles.
+// in_place: the batch run overwrites its input array (words).
+template <class V, class In, class Out>
+Summary compare(const kf_config& cfg, const std::vector<In>& in, const std::vector<Event>& events,
+                bool configured = true, bool in_place = false) {
+  constexpr bool words = std::is_same_v<Out, std::uint32_t>;
+  constexpr bool word_input = std::is_same_v<In, std::uint32_t>;
   typename V::state ref{}, fast{};
   if (configured) {
     EXPECT_EQ(V::configure(&ref, &cfg), KF_OK);
     EXPECT_EQ(V::configure(&fast, &cfg), KF_OK);
   }
-  std::vector<std::uint32_t> want(in.size()), got = in;
+  std::vector<Out> want(in.size()), got(in.size());
+  std::vector<In> input = in;
   std::vector<dsp_u32> want_cycles(in.size());
   Summary sum;
   std::size_t ev = 0, i = 0, b = 0;
@@ -125,29 +128,49 @@ Summary compare_words(const kf_config& cfg, const std::vector<std::uint32_t>& in
       apply<V>(events[ev], &fast);
       ++ev;
     }
-    std::size_t end = std::min(in.size(), i + kBatches[b++ % std::size(kBatches)]);
+    std::size_t end = std::min(in.size(), i + kBatches[(words ? b : word_input ? 3 * b : 5 * b) % std::size(kBatches)]);
+    ++b;
     if (ev < events.size()) end = std::min(end, events[ev].at);
     const bool fixed_before = V::fixed_gain(&fast) != 0;
     dsp_u32 cycle_sum = 0;
     for (std::size_t j = i; j < end; ++j) {
       if (V::fixed_gain(&ref)) ++sum.fixed_gain_samples;
-      want[j] = V::step(&ref, in[j]);
+      if constexpr (words) {
+        want[j] = V::step(&ref, in[j]);
+      } else if constexpr (word_input) {
+        want[j] = V::step_value(&ref, c3x_to_double(in[j]));
+      } else {
+        want[j] = V::step_value(&ref, in[j]);
+      }
       want_cycles[j] = V::cycles(&ref);
       cycle_sum = (cycle_sum + want_cycles[j]) & DSP_U32_MASK;
     }
     const dsp_u32 n = static_cast<dsp_u32>(end - i);
-    const dsp_u32 run_sum =
-        in_place ? V::run(&fast, got.data() + i, got.data() + i, n) : V::run(&fast, in.data() + i, got.data() + i, n);
+    dsp_u32 run_sum = 0;
+    if constexpr (words) {
+      if (in_place) {
+        run_sum = V::run(&fast, input.data() + i, input.data() + i, n);
+        std::copy(input.begin() + static_cast<std::ptrdiff_t>(i), input.begin() + static_cast<std::ptrdiff_t>(end),
+                  got.begin() + static_cast<std::ptrdiff_t>(i));
+      } else {
+        run_sum = V::run(&fast, input.data() + i, got.data() + i, n);
+      }
+    } else if constexpr (word_input) {
+      V::run_words_values(&fast, input.data() + i, got.data() + i, n);
+    } else {
+      V::run_values(&fast, input.data() + i, got.data() + i, n);
+    }
     for (std::size_t j = i; j < end; ++j) {
-      if (got[j] != want[j]) {
-        ADD_FAILURE() << V::name << ": word " << j << " differs: run 0x" << std::hex << got[j] << ", step 0x"
-                      << want[j] << std::dec << " (batch " << i << ".." << end << ", fixed gain before it "
-                      << fixed_before << ")";
+      if (!same_bits(got[j], want[j])) {
+        ADD_FAILURE() << V::name << ": output " << j << " differs: run " << got[j] << ", step " << want[j]
+                      << " (batch " << i << ".." << end << ", fixed gain before it " << fixed_before << ")";
         return sum;
       }
     }
-    EXPECT_EQ(run_sum, cycle_sum) << V::name << ": batch " << i << ".." << end;
-    EXPECT_EQ(V::cycles(&fast), want_cycles[end - 1]) << V::name << ": batch " << i << ".." << end;
+    if constexpr (words) {
+      EXPECT_EQ(run_sum, cycle_sum) << V::name << ": batch " << i << ".." << end;
+      EXPECT_EQ(V::cycles(&fast), want_cycles[end - 1]) << V::name << ": batch " << i << ".." << end;
+    }
     const auto same = same_state(fast, ref);
     if (!same) {
       ADD_FAILURE() << V::name << ": after batch " << i << ".." << end << ": " << same.message();
@@ -159,43 +182,17 @@ Summary compare_words(const kf_config& cfg, const std::vector<std::uint32_t>& in
   return sum;
 }
 
-// The same for values (V::step_value against V::run_values), doubles compared bit for bit.
+// Words in and out, and (unless in_place) words in, values out on the same input.
+template <class V>
+Summary compare_words(const kf_config& cfg, const std::vector<std::uint32_t>& in, const std::vector<Event>& events,
+                      bool configured = true, bool in_place = false) {
+  if (!in_place) compare<V, std::uint32_t, double>(cfg, in, events, configured);
+  return compare<V, std::uint32_t, std::uint32_t>(cfg, in, events, configured, in_place);
+}
+
 template <class V>
 Summary compare_values(const kf_config& cfg, const std::vector<double>& in, const std::vector<Event>& events) {
-  typename V::state ref{}, fast{};
-  EXPECT_EQ(V::configure(&ref, &cfg), KF_OK);
-  EXPECT_EQ(V::configure(&fast, &cfg), KF_OK);
-  std::vector<double> want(in.size()), got(in.size());
-  Summary sum;
-  std::size_t ev = 0, i = 0, b = 0;
-  while (i < in.size()) {
-    while (ev < events.size() && events[ev].at == i) {
-      apply<V>(events[ev], &ref);
-      apply<V>(events[ev], &fast);
-      ++ev;
-    }
-    std::size_t end = std::min(in.size(), i + kBatches[(b++ * 5) % std::size(kBatches)]);
-    if (ev < events.size()) end = std::min(end, events[ev].at);
-    for (std::size_t j = i; j < end; ++j) {
-      if (V::fixed_gain(&ref)) ++sum.fixed_gain_samples;
-      want[j] = V::step_value(&ref, in[j]);
-    }
-    V::run_values(&fast, in.data() + i, got.data() + i, static_cast<dsp_u32>(end - i));
-    for (std::size_t j = i; j < end; ++j) {
-      if (bits(got[j]) != bits(want[j])) {
-        ADD_FAILURE() << V::name << ": value " << j << " differs: run " << got[j] << ", step " << want[j];
-        return sum;
-      }
-    }
-    const auto same = same_state(fast, ref);
-    if (!same) {
-      ADD_FAILURE() << V::name << ": after batch " << i << ".." << end << ": " << same.message();
-      return sum;
-    }
-    sum.faults_seen |= ref.faults;
-    i = end;
-  }
-  return sum;
+  return compare<V, double, double>(cfg, in, events);
 }
 
 struct Case {
@@ -455,7 +452,7 @@ TEST(KfFastHost, RunnersMatchTheirStep) {
     const std::vector<double> got = ref_run.run(words);
     for (std::size_t i = 0; i < words.size(); ++i) {
       const double want = ref_step.step(words[i]);
-      ASSERT_EQ(bits(got[i]), bits(want)) << "reference sample " << i;
+      ASSERT_TRUE(same_bits(got[i], want)) << got[i] << " vs " << want << ", reference sample " << i;
     }
     for (auto arith : {dsp::filter::Arithmetic::c3x, dsp::filter::Arithmetic::ieee32}) {
       dsp::filter::ModelledFilter run(c.config, arith), step(c.config, arith);
