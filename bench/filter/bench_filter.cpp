@@ -147,21 +147,42 @@ void BM_DoubleReference_PerSample(benchmark::State& st) {  // kf_dbl_step_value 
 }
 BENCHMARK(BM_DoubleReference_PerSample)->Unit(benchmark::kMillisecond);
 
-// The C3x model, words in and out (kf_c3x_run, which the emulator's step_batch calls).
-void BM_C3xModelled(benchmark::State& st) {
+// A modelled variant over the words: in batches (kf_<v>_run) or sample by sample (kf_<v>_step).
+template <typename State, int (*Configure)(State*, const kf_config*), void (*Reset)(State*),
+          dsp_u32 (*Run)(State*, const dsp_u32*, dsp_u32*, dsp_u32)>
+void words_batch(benchmark::State& st) {
   const Data& d = data();
-  kf_c3x_state s{};
-  kf_c3x_configure(&s, &d.config);
+  State s{};
+  Configure(&s, &d.config);
   std::vector<std::uint32_t> out(kSamples);
   dsp_u32 cycles = 0;
   for (auto _ : st) {
-    kf_c3x_reset(&s);
-    cycles += kf_c3x_run(&s, d.words.data(), out.data(), kSamples);
+    Reset(&s);
+    cycles += Run(&s, d.words.data(), out.data(), kSamples);
     benchmark::DoNotOptimize(out.data());
     benchmark::ClobberMemory();
   }
   benchmark::DoNotOptimize(cycles);
   set_items(st);
+}
+template <typename State, int (*Configure)(State*, const kf_config*), void (*Reset)(State*),
+          dsp_u32 (*Step)(State*, dsp_u32)>
+void words_per_sample(benchmark::State& st) {
+  const Data& d = data();
+  State s{};
+  Configure(&s, &d.config);
+  for (auto _ : st) {
+    Reset(&s);
+    std::uint32_t acc = 0;
+    for (std::uint32_t w : d.words) acc ^= Step(&s, w);
+    benchmark::DoNotOptimize(acc);
+  }
+  set_items(st);
+}
+
+// The C3x model (kf_c3x_run is what the emulator's step_batch calls).
+void BM_C3xModelled(benchmark::State& st) {
+  words_batch<kf_c3x_state, kf_c3x_configure, kf_c3x_reset, kf_c3x_run>(st);
 }
 BENCHMARK(BM_C3xModelled)->Unit(benchmark::kMillisecond);
 
@@ -178,45 +199,17 @@ void BM_C3xModelled_Runner(benchmark::State& st) {  // ModelledFilter::run (the 
 BENCHMARK(BM_C3xModelled_Runner)->Unit(benchmark::kMillisecond);
 
 void BM_C3xModelled_PerSample(benchmark::State& st) {  // kf_c3x_step per sample (before)
-  const Data& d = data();
-  kf_c3x_state s{};
-  kf_c3x_configure(&s, &d.config);
-  for (auto _ : st) {
-    kf_c3x_reset(&s);
-    std::uint32_t acc = 0;
-    for (std::uint32_t w : d.words) acc ^= kf_c3x_step(&s, w);
-    benchmark::DoNotOptimize(acc);
-  }
-  set_items(st);
+  words_per_sample<kf_c3x_state, kf_c3x_configure, kf_c3x_reset, kf_c3x_step>(st);
 }
 BENCHMARK(BM_C3xModelled_PerSample)->Unit(benchmark::kMillisecond);
 
 void BM_Ieee32Modelled(benchmark::State& st) {
-  const Data& d = data();
-  kf_f32_state s{};
-  kf_f32_configure(&s, &d.config);
-  std::vector<std::uint32_t> out(kSamples);
-  for (auto _ : st) {
-    kf_f32_reset(&s);
-    kf_f32_run(&s, d.words.data(), out.data(), kSamples);
-    benchmark::DoNotOptimize(out.data());
-    benchmark::ClobberMemory();
-  }
-  set_items(st);
+  words_batch<kf_f32_state, kf_f32_configure, kf_f32_reset, kf_f32_run>(st);
 }
 BENCHMARK(BM_Ieee32Modelled)->Unit(benchmark::kMillisecond);
 
 void BM_Ieee32Modelled_PerSample(benchmark::State& st) {
-  const Data& d = data();
-  kf_f32_state s{};
-  kf_f32_configure(&s, &d.config);
-  for (auto _ : st) {
-    kf_f32_reset(&s);
-    std::uint32_t acc = 0;
-    for (std::uint32_t w : d.words) acc ^= kf_f32_step(&s, w);
-    benchmark::DoNotOptimize(acc);
-  }
-  set_items(st);
+  words_per_sample<kf_f32_state, kf_f32_configure, kf_f32_reset, kf_f32_step>(st);
 }
 BENCHMARK(BM_Ieee32Modelled_PerSample)->Unit(benchmark::kMillisecond);
 
