@@ -4,12 +4,13 @@
 // Once the gain is fixed (form STEADY, or the covariance recursion at its bitwise fixed point)
 // a step of kf_core.c is: de-trend, x_p = T x, x = x_p + K (u - x_p[0]), output. The loop below
 // is that branch of kf_step_core written once more, operation for operation in the same order,
-// on the same stored (single-word) values, with three changes that do not alter any result:
+// on the same stored (single-word) values, with these changes, none of which alters a result:
 //   - the state lives in locals for the whole run and is written back at the end;
 //   - n and the form are template parameters, so the loops over the state are unrolled;
 //   - the C3x arithmetic is the inline exact one of c3x_fast.hpp instead of the calls into
 //     c3x_float.c, and the flags are ORed into the faults once at the end (OR is all a step does
-//     with them).
+//     with them);
+//   - in the double variant, the trend is computed once when it cannot depend on the index.
 // No cycles are counted here: kf_<v>_run takes them from the fixed-gain step it ran first.
 // tests/filter/test_kf_fast.cpp compares these loops with kf_<v>_step word for word.
 #include "kf_fast.h"
@@ -50,6 +51,8 @@ struct IeeeArith {
   DSP_C3X_FAST_INLINE static dsp_u32 word_out(mem m) { return c3x_from_double(static_cast<double>(m)); }
   DSP_C3X_FAST_INLINE static mem value_in(double v) { return static_cast<mem>(v); }
   DSP_C3X_FAST_INLINE static double value_out(mem m) { return static_cast<double>(m); }
+  // Computing m once helps the double reference (up to ~10 % in bench_filter), not IEEE single.
+  static constexpr bool hoist_trend = std::is_same_v<Float, double>;
   // m(k) = bias + t (trend1 + trend2 t), t = k dt, is the same for every k when both trends are
   // +0 and t is finite for every 32-bit k (the largest |t| is that of k = 2^32 - 1): then
   // trend2 t and t (trend1 + trend2 t) are zeros whose sign is that of t, which is the sign of
@@ -87,17 +90,7 @@ struct C3xArith {
   DSP_C3X_FAST_INLINE static dsp_u32 word_out(mem m) { return dsp::c3x::store(m); }
   DSP_C3X_FAST_INLINE static mem value_in(double v) { return dsp::c3x::load(c3x_from_double(v)); }
   DSP_C3X_FAST_INLINE static double value_out(mem m) { return dsp::c3x::to_double(dsp::c3x::store(m)); }
-  // m(k) is the same for every k, and raises no flag, when both trend words are zero: MPYF with
-  // a zero operand gives 0 without flags and ADDF with one returns the other operand, so m is
-  // ld(bias) (0 for a zero bias word), whatever t is; t = MPYF(FLOAT(k), dt) itself raises no
-  // flag when dt is 0 or its exponent is at most 95 (FLOAT(k) < 2^32 is positive, so the product
-  // exponent is at most 31 + 95 + 1 = 127, and at least dt's >= -127).
-  static bool trend_is_constant(const state* s) {
-    const reg dt = dsp::c3x::load(s->dt);
-    return dsp::c3x::load(s->trend1).exp == dsp::c3x::kExpZero &&
-           dsp::c3x::load(s->trend2).exp == dsp::c3x::kExpZero &&
-           (dt.exp == dsp::c3x::kExpZero || dt.exp <= 95);
-  }
+  static constexpr bool hoist_trend = false;  // no gain measured: the loop is latency-bound
   unsigned flags = 0;  // C3X_FLAG_V / _UF, the same bits as KF_FAULT_OVERFLOW / _UNDERFLOW
 };
 
@@ -111,7 +104,7 @@ struct IoTypes {
 };
 
 // ConstantTrend: A::trend_is_constant(s) holds, so m is computed once (for the first sample)
-// instead of per sample.
+// instead of per sample (A::hoist_trend: only where that is faster).
 template <class A, unsigned N, bool Harvey, Io io, bool ConstantTrend>
 void fixed_gain_loop(typename A::state* s, const typename IoTypes<io>::in* in, typename IoTypes<io>::out* out,
                      dsp_u32 count) {
@@ -189,9 +182,11 @@ template <class A, unsigned N, Io io>
 void dispatch_n(typename A::state* s, const typename IoTypes<io>::in* in, typename IoTypes<io>::out* out,
                 dsp_u32 count) {
   const bool harvey = s->form != KF_FORM_PAPER;
-  if (A::trend_is_constant(s)) {
-    return harvey ? fixed_gain_loop<A, N, true, io, true>(s, in, out, count)
-                  : fixed_gain_loop<A, N, false, io, true>(s, in, out, count);
+  if constexpr (A::hoist_trend) {
+    if (A::trend_is_constant(s)) {
+      return harvey ? fixed_gain_loop<A, N, true, io, true>(s, in, out, count)
+                    : fixed_gain_loop<A, N, false, io, true>(s, in, out, count);
+    }
   }
   return harvey ? fixed_gain_loop<A, N, true, io, false>(s, in, out, count)
                 : fixed_gain_loop<A, N, false, io, false>(s, in, out, count);

@@ -310,12 +310,12 @@ TYPED_TEST(KfFast, TrendAcrossTheIndexWrap) {
   }
 }
 
-// Without trend terms the fast loop computes m once (kf_fast.cpp, trend_is_constant); that is
-// exact only while t = index dt stays finite (IEEE) or MPYF(FLOAT(index), dt) cannot saturate
-// (C3x: dt exponent <= 95). Periods on both sides of those limits, the index jumping near 2^31
-// and 2^32, and periods whose t overflows in the middle of a batch (a batch's first step is the
-// per-sample one, so an overflow at a batch start alone would not tell the loops apart); a zero
-// bias word with stray mantissa bits.
+// Without trend terms the double fast loop computes m once (kf_fast.cpp, trend_is_constant); that
+// is exact only while t = index dt stays finite. Periods on both sides of that limit, the index
+// jumping near 2^31 and 2^32, and periods whose t overflows in the middle of a batch (a batch's
+// first step is the per-sample one, so an overflow at a batch start alone would not tell the
+// loops apart); a zero bias word with stray mantissa bits. The same runs for IEEE single (t
+// overflowing float) and the C3x (MPYF(FLOAT(index), dt) saturating from dt exponent 96 on).
 TYPED_TEST(KfFast, ConstantTrendLimits) {
   using V = TypeParam;
   const auto words = drift_words(20000, 13);
