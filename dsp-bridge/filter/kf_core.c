@@ -44,6 +44,15 @@
 #include "c3x_float.h"
 #endif
 
+/* Host builds only (the kf_dbl/f32/c3x.c wrappers): kf_<v>_run hands the fixed-gain phase to
+ * the fast exact loops of kf_fast.cpp. Never defined for the board (KF_ARITH_NATIVE). */
+#ifdef KF_HOST_FAST
+#if KF_ARITH == KF_ARITH_NATIVE
+#error "KF_HOST_FAST is for the host arithmetics only"
+#endif
+#include "kf_fast.h"
+#endif
+
 /* Per-step context: the flags the arithmetic raised and the modelled cycle count. */
 typedef struct kf_ctx {
     unsigned flags;
@@ -461,4 +470,74 @@ void KF_FN(snapshot)(const KF_STATE *s, kf_snapshot *out)
             out->P[i][j] = mem_to_value(s->P[i][j]);
         }
     }
+}
+
+int KF_FN(fixed_gain)(const KF_STATE *s)
+{
+    /* the condition under which kf_step_core takes its fixed-gain branch */
+    return s->configured && s->n - 1u < KF_MAX_STATE && (s->form == KF_FORM_STEADY || s->p_fixed);
+}
+
+/* The exact value of a C3x word (for kf_<v>_run_words_values). */
+#if KF_ARITH == KF_ARITH_NATIVE
+static double kf_word_value(dsp_u32 w)
+{
+    kf_mem m;
+    word_to_mem(w, &m);
+    return mem_to_value(m);
+}
+#else
+static double kf_word_value(dsp_u32 w) { return c3x_to_double(w); }
+#endif
+
+/* The loop of the run entry points: input words (in_w) or values (in_v), output words (out_w)
+ * or values (out_v), the unused pointer of each pair null; words in and values out steps with
+ * the words' exact values. Returns the sum of the steps' cycles.
+ * Host builds: once a step starts with a fixed gain, the rest of the batch goes to the fast
+ * loop (kf_fast.h). A fixed-gain step's cycles depend only on the form and n (every count in
+ * that branch is unconditional), so each of the rest costs what that first one did. */
+static dsp_u32 kf_run_batch(KF_STATE *s, const dsp_u32 *in_w, const double *in_v, dsp_u32 *out_w,
+                            double *out_v, dsp_u32 count)
+{
+    dsp_u32 i, total = 0;
+    for (i = 0; i < count; ++i) {
+#ifdef KF_HOST_FAST
+        int fixed = KF_FN(fixed_gain)(s);
+#endif
+        if (out_w != 0) {
+            out_w[i] = KF_FN(step)(s, in_w[i]);
+        } else {
+            out_v[i] = KF_FN(step_value)(s, in_v != 0 ? in_v[i] : kf_word_value(in_w[i]));
+        }
+        total = (total + s->cycles) & DSP_U32_MASK;
+#ifdef KF_HOST_FAST
+        if (fixed) {
+            dsp_u32 rest = count - i - 1u;
+            if (out_w != 0) {
+                KF_FN(fixed_gain_run)(s, in_w + i + 1u, out_w + i + 1u, rest);
+            } else if (in_v != 0) {
+                KF_FN(fixed_gain_run_values)(s, in_v + i + 1u, out_v + i + 1u, rest);
+            } else {
+                KF_FN(fixed_gain_run_words_values)(s, in_w + i + 1u, out_v + i + 1u, rest);
+            }
+            return (total + s->cycles * rest) & DSP_U32_MASK;
+        }
+#endif
+    }
+    return total;
+}
+
+dsp_u32 KF_FN(run)(KF_STATE *s, const dsp_u32 *in, dsp_u32 *out, dsp_u32 count)
+{
+    return kf_run_batch(s, in, 0, out, 0, count);
+}
+
+void KF_FN(run_values)(KF_STATE *s, const double *in, double *out, dsp_u32 count)
+{
+    (void)kf_run_batch(s, 0, in, 0, out, count);
+}
+
+void KF_FN(run_words_values)(KF_STATE *s, const dsp_u32 *in, double *out, dsp_u32 count)
+{
+    (void)kf_run_batch(s, in, 0, 0, out, count);
 }
