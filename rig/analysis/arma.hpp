@@ -71,15 +71,28 @@ struct ArmaFit {
   std::string method;      // "exact ML (Kalman)", or "Yule-Walker" etc. for initial estimates
   std::string start;       // which start won ("Hannan-Rissanen", "Burg", "near-cancellation", ...)
   std::vector<std::string> warnings;  // e.g. nearly cancelling AR/MA roots
+  // The optimum sits on the near-cancellation ridge: an AR root near 1 almost cancelled by an MA
+  // root, i.e. a simpler model plus a slowly wandering bias; ridge_note says which, in words.
+  bool ridge = false;
+  std::string ridge_note;
+  double newton_decrement = 0.0;  // at the result: the log-likelihood gain a Newton step predicts
+  std::vector<double> residuals;  // the one-step prediction errors (length n), for residual tests
 
   std::string name() const;  // "AR(2)", "MA(1)", "ARMA(2,1)"
 };
 
 // Exact maximum-likelihood fit of a zero-mean ARMA(p, q), p <= 4, q <= 2, p + q >= 1.
 // Scale-invariant: the series is standardised internally and results transformed back.
+// The nested models (p-1, q) and (p, q-1) are fitted first (recursively) and their optima are
+// starts, so the result's log-likelihood is at least each of theirs. The global search runs on
+// the whole record (Whittle likelihood), every basin it finds within 50 log-likelihood units of
+// the best is polished on the exact likelihood; the verdict is a Newton decrement on the exact
+// Hessian (docs/analysis.md).
 ArmaFit fit_arma(std::span<const double> x, ArmaOrder order, const FitOptions& options = {});
 
-// Fits every order in `orders` (default: the paper's AR(1), AR(2), AR(3), ARMA(1,1), ARMA(2,1)).
+// Fits every order in `orders` (default: the paper's AR(1), AR(2), AR(3), ARMA(1,1), ARMA(2,1)),
+// sharing the autocovariances and the nested fits between them (cheaper than one fit_arma each,
+// same results).
 std::vector<ArmaFit> fit_arma_models(std::span<const double> x, std::span<const ArmaOrder> orders,
                                      const FitOptions& options = {});
 std::vector<ArmaOrder> paper_model_orders();
