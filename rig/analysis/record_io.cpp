@@ -88,32 +88,6 @@ const char* delimiter_name(Delimiter d) {
   return "?";
 }
 
-void split(std::string_view line, Delimiter d, std::vector<std::string_view>& fields) {
-  fields.clear();
-  if (d == Delimiter::kSpace) {
-    std::size_t i = 0;
-    while (i < line.size()) {
-      while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r')) ++i;
-      if (i >= line.size()) break;
-      const std::size_t start = i;
-      while (i < line.size() && line[i] != ' ' && line[i] != '\t' && line[i] != '\r') ++i;
-      fields.push_back(line.substr(start, i - start));
-    }
-    return;
-  }
-  const char c = static_cast<char>(d);
-  std::size_t start = 0;
-  for (;;) {
-    const std::size_t pos = line.find(c, start);
-    if (pos == std::string_view::npos) {
-      fields.push_back(trim(line.substr(start)));
-      return;
-    }
-    fields.push_back(trim(line.substr(start, pos - start)));
-    start = pos + 1;
-  }
-}
-
 std::string lower(std::string_view s) {
   std::string out(s);
   for (auto& ch : out) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
@@ -143,6 +117,159 @@ void check_rate(const std::optional<double>& rate_hz, const std::string& source)
     throw InputError(source, std::nullopt, "rate_hz", fmt::format("sample rate must be positive and finite, got {}", *rate_hz));
 }
 
+// ---- CSV text: records, fields, quoting -------------------------------------------------------
+// RFC 4180 quoting (a field in double quotes may hold delimiters, line ends and "" for a quote);
+// records end at LF, CR or CRLF outside quotes. Why not Debian's libcsv: it has no comment
+// lines and no whitespace-run delimiter, and its callbacks carry no line numbers, which every
+// error message here names; the state machine below is what the reader needs and no more.
+
+// The raw text of the next record from `pos`, its terminator consumed; `lines` counts the
+// physical lines it spans (a quoted field may hold line ends). False at the end of the text.
+bool next_record(std::string_view text, std::size_t& pos, std::string_view& record, std::size_t& lines,
+                 bool& unterminated_quote) {
+  if (pos >= text.size()) return false;
+  const std::size_t start = pos;
+  bool quoted = false;
+  lines = 1;
+  std::size_t i = pos;
+  for (; i < text.size(); ++i) {
+    const char c = text[i];
+    if (c == '"') {
+      quoted = !quoted;  // "" inside a quoted field toggles twice: still inside
+    } else if (!quoted && (c == '\n' || c == '\r')) {
+      break;
+    } else if (quoted && (c == '\n' || (c == '\r' && !(i + 1 < text.size() && text[i + 1] == '\n')))) {
+      ++lines;
+    }
+  }
+  unterminated_quote = quoted;
+  record = text.substr(start, i - start);
+  if (i < text.size() && text[i] == '\r' && i + 1 < text.size() && text[i + 1] == '\n') ++i;
+  pos = i + 1;
+  return true;
+}
+
+// Splits a record into fields. Unquoted fields are trimmed of spaces/tabs; a quoted field is
+// its content with "" unescaped (kept in `storage`). The space delimiter is a run of blanks.
+void split(std::string_view line, Delimiter d, std::vector<std::string_view>& fields, std::vector<std::string>& storage) {
+  fields.clear();
+  storage.clear();
+  if (line.find('"') == std::string_view::npos) {
+    if (d == Delimiter::kSpace) {
+      std::size_t i = 0;
+      while (i < line.size()) {
+        while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
+        if (i >= line.size()) break;
+        const std::size_t start = i;
+        while (i < line.size() && line[i] != ' ' && line[i] != '\t') ++i;
+        fields.push_back(line.substr(start, i - start));
+      }
+      return;
+    }
+    const char c = static_cast<char>(d);
+    std::size_t start = 0;
+    for (;;) {
+      const std::size_t pos = line.find(c, start);
+      if (pos == std::string_view::npos) {
+        fields.push_back(trim(line.substr(start)));
+        return;
+      }
+      fields.push_back(trim(line.substr(start, pos - start)));
+      start = pos + 1;
+    }
+  }
+  // Quoted fields present: a small state machine. Field boundaries are recorded as (quoted,
+  // begin, end) first and turned into views after, so storage may grow meanwhile.
+  struct Span { bool quoted; std::size_t begin, end; };
+  std::vector<Span> spans;
+  const bool blanks = d == Delimiter::kSpace;
+  const char delim = static_cast<char>(d);
+  std::size_t i = 0;
+  auto is_blank = [](char ch) { return ch == ' ' || ch == '\t'; };
+  while (true) {
+    while (i < line.size() && is_blank(line[i]) && !(d == Delimiter::kTab && line[i] == '\t')) ++i;
+    if (blanks && i >= line.size()) break;
+    if (i < line.size() && line[i] == '"') {
+      std::string content;
+      ++i;
+      while (i < line.size()) {
+        if (line[i] == '"') {
+          if (i + 1 < line.size() && line[i + 1] == '"') { content += '"'; i += 2; continue; }
+          ++i;
+          break;
+        }
+        content += line[i++];
+      }
+      storage.push_back(std::move(content));
+      spans.push_back({true, storage.size() - 1, 0});
+      while (i < line.size() && is_blank(line[i]) && !(d == Delimiter::kTab && line[i] == '\t')) ++i;
+    } else {
+      const std::size_t start = i;
+      if (blanks) {
+        while (i < line.size() && !is_blank(line[i])) ++i;
+      } else {
+        while (i < line.size() && line[i] != delim) ++i;
+      }
+      spans.push_back({false, start, i});
+    }
+    if (i >= line.size()) break;
+    if (blanks) continue;
+    if (line[i] == delim) {
+      ++i;
+      if (i >= line.size()) { spans.push_back({false, i, i}); break; }
+    } else {
+      // Text after a closing quote: keep it with the field's content (lenient, like most readers).
+      const std::size_t start = i;
+      while (i < line.size() && line[i] != delim) ++i;
+      storage.back() += std::string(line.substr(start, i - start));
+    }
+  }
+  for (const auto& sp : spans)
+    fields.push_back(sp.quoted ? std::string_view(storage[sp.begin]) : trim(line.substr(sp.begin, sp.end - sp.begin)));
+}
+
+// Delimiter of the first record, looking only outside quotes.
+Delimiter detect_delimiter_outside_quotes(std::string_view line) {
+  std::string outside;
+  bool quoted = false;
+  for (char c : line) {
+    if (c == '"') quoted = !quoted;
+    else if (!quoted) outside += c;
+  }
+  return detect_delimiter(outside);
+}
+
+// A header name that means time: time, t, timestamp, optionally with a unit ("time_s",
+// "time, s", "Time [s]", "t (s)", "timestamp_ms" is NOT seconds and so not taken).
+bool is_time_name_with_unit(std::string_view name) {
+  std::string n = lower(trim(name));
+  if (is_time_name(n)) return true;
+  for (const std::string base : {"time", "t", "timestamp"}) {
+    if (n.size() <= base.size() || n.compare(0, base.size(), base) != 0) continue;
+    std::string rest = n.substr(base.size());
+    std::string unit;
+    for (char c : rest)
+      if (std::isalpha(static_cast<unsigned char>(c))) unit += c;
+    const bool separator = rest[0] == '_' || rest[0] == ',' || rest[0] == ' ' || rest[0] == '(' || rest[0] == '[' || rest[0] == '/';
+    if (separator && (unit == "s" || unit == "sec" || unit == "seconds")) return true;
+  }
+  return false;
+}
+
+bool is_index_name(std::string_view name) {
+  const std::string n = lower(trim(name));
+  return n == "index" || n == "idx" || n == "sample" || n == "samples" || n == "n" || n == "i" || n == "k" ||
+         n == "count" || n == "counter" || n == "seq" || n == "row";
+}
+
+struct Column {
+  std::vector<double> values;
+  std::size_t bad_line = 0;       // first line whose field is not a number (0: none)
+  std::string bad_text;
+  std::size_t nonfinite_line = 0;  // first NaN/Inf
+  std::string nonfinite_text;
+};
+
 }  // namespace
 
 RecordFormat parse_record_format(const std::string& text, const std::string& source) {
@@ -158,131 +285,178 @@ Record parse_csv_record(std::string_view text, const std::string& source, const 
   check_rate(options.rate_hz, source);
   Record rec;
   rec.source = source;
+  // A UTF-8 byte-order mark (Excel writes one) is not part of the first field's name.
+  if (text.size() >= 3 && static_cast<unsigned char>(text[0]) == 0xEF && static_cast<unsigned char>(text[1]) == 0xBB &&
+      static_cast<unsigned char>(text[2]) == 0xBF)
+    text.remove_prefix(3);
   if (text.find_first_not_of(" \t\r\n") == std::string_view::npos) throw InputError(source, "empty file");
 
   std::vector<std::string_view> fields;
+  std::vector<std::string> storage;
   Delimiter delim = Delimiter::kComma;
   bool have_layout = false;
-  std::size_t ncols = 0;
+  std::size_t ncols = 0, header_line = 0;
   std::vector<std::string> header;
-  std::optional<std::size_t> value_col, time_col;
-  std::vector<double> times;
+  std::vector<Column> cols;
   std::vector<std::size_t> row_lines;  // line number of each row, for error messages
   std::size_t first_blank_line = 0;    // a blank line seen; an error if data follows
 
-  auto choose_columns = [&](std::size_t header_line) {
-    if (!header.empty()) {
-      for (std::size_t i = 0; i < ncols; ++i)
-        if (ncols > 1 && is_time_name(header[i])) {
-          time_col = i;
-          break;
-        }
-    } else if (ncols == 2) {
-      time_col = 0;
-    }
-    if (options.column) {
-      const std::string& c = *options.column;
-      if (all_digits(c)) {
-        const std::size_t idx = std::stoul(c);
-        if (idx >= ncols)
-          throw InputError(source, header_line, "column", fmt::format("column index {} out of range: the file has {} columns", idx, ncols));
-        value_col = idx;
-      } else {
-        if (header.empty())
-          throw InputError(source, header_line, "column", fmt::format("column '{}' asked by name but the file has no header", c));
-        for (std::size_t i = 0; i < ncols && !value_col; ++i)
-          if (header[i] == c) value_col = i;
-        for (std::size_t i = 0; i < ncols && !value_col; ++i)
-          if (lower(header[i]) == lower(c)) value_col = i;
-        if (!value_col) {
-          std::string names;
-          for (const auto& h : header) names += (names.empty() ? "" : ", ") + h;
-          throw InputError(source, header_line, "column", fmt::format("no column named '{}' (columns: {})", c, names));
-        }
-      }
-      if (time_col && *value_col == *time_col) {
-        if (header.empty()) time_col.reset();  // two unnamed columns, the user picked column 0 as values
-        else throw InputError(source, header_line, "column", fmt::format("column '{}' is the time column", c));
-      }
-    } else {
-      value_col = (time_col && *time_col == 0) ? 1 : 0;
-    }
-    rec.column = header.empty() ? fmt::format("#{}", *value_col) : header[*value_col];
-  };
-
-  auto field_name = [&](std::size_t col) {
-    return header.empty() ? fmt::format("column {}", col) : fmt::format("column {} '{}'", col, header[col]);
-  };
-
-  std::size_t line_no = 0;
-  std::size_t pos = 0;
-  while (pos < text.size()) {
-    std::size_t eol = text.find('\n', pos);
-    if (eol == std::string_view::npos) eol = text.size();
-    const std::string_view raw = text.substr(pos, eol - pos);
-    pos = eol + 1;
-    ++line_no;
+  std::size_t line_no = 1, pos = 0, spanned = 1;
+  std::string_view raw;
+  bool open_quote = false;
+  for (; next_record(text, pos, raw, spanned, open_quote); line_no += spanned) {
     const std::string_view line = trim(raw);
     if (line.empty()) {
       if (first_blank_line == 0) first_blank_line = line_no;
       continue;
     }
     if (line.front() == '#') continue;
+    if (open_quote) throw InputError(source, line_no, "", "a quoted field is not closed before the end of the file");
     if (first_blank_line != 0)
       throw InputError(source, first_blank_line, "", "blank line inside the data (blank lines are allowed only at the end)");
-
+    if (!have_layout) delim = detect_delimiter_outside_quotes(line);
+    split(line, delim, fields, storage);
     if (!have_layout) {
-      delim = detect_delimiter(line);
-      split(line, delim, fields);
+      have_layout = true;
       ncols = fields.size();
+      cols.resize(ncols);
       bool numeric = true;
       double dummy = 0.0;
       for (auto f : fields) numeric = numeric && parse_number(f, dummy);
-      have_layout = true;
       if (!numeric) {
         for (auto f : fields) header.emplace_back(unquote(f));
-        choose_columns(line_no);
+        header_line = line_no;
         continue;
       }
-      choose_columns(line_no);
-    } else {
-      split(line, delim, fields);
+      header_line = line_no;
     }
     if (fields.size() != ncols)
       throw InputError(source, line_no, "", fmt::format("expected {} fields separated by {}, found {}", ncols, delimiter_name(delim), fields.size()));
-
-    double v = 0.0;
-    if (!parse_number(fields[*value_col], v))
-      throw InputError(source, line_no, field_name(*value_col), fmt::format("not a number: '{}'", fields[*value_col]));
-    if (!std::isfinite(v))
-      throw InputError(source, line_no, field_name(*value_col), fmt::format("NaN or Inf not allowed: '{}'", fields[*value_col]));
-    rec.values.push_back(v);
-    if (time_col) {
-      double t = 0.0;
-      if (!parse_number(fields[*time_col], t))
-        throw InputError(source, line_no, field_name(*time_col), fmt::format("not a number: '{}'", fields[*time_col]));
-      if (!std::isfinite(t))
-        throw InputError(source, line_no, field_name(*time_col), fmt::format("NaN or Inf not allowed: '{}'", fields[*time_col]));
-      if (!times.empty() && !(t > times.back()))
-        throw InputError(source, line_no, field_name(*time_col),
-                         fmt::format("time must increase strictly: {} after {}", fields[*time_col], times.back()));
-      times.push_back(t);
+    for (std::size_t c = 0; c < ncols; ++c) {
+      Column& col = cols[c];
+      if (col.bad_line) continue;  // this column is not numeric: no need to go on parsing it
+      double v = 0.0;
+      if (!parse_number(fields[c], v)) {
+        col.bad_line = line_no;
+        col.bad_text = std::string(fields[c]);
+        continue;
+      }
+      if (!std::isfinite(v) && col.nonfinite_line == 0) {
+        col.nonfinite_line = line_no;
+        col.nonfinite_text = std::string(fields[c]);
+      }
+      col.values.push_back(v);
     }
     row_lines.push_back(line_no);
   }
+  if (row_lines.empty()) {
+    if (!have_layout) throw InputError(source, "empty file");
+    throw InputError(source, "no data rows");
+  }
 
-  if (rec.values.empty()) throw InputError(source, "no data rows");
+  auto field_name = [&](std::size_t col) {
+    return header.empty() ? fmt::format("column {}", col) : fmt::format("column {} '{}'", col, header[col]);
+  };
+  auto require_numeric = [&](std::size_t c) {
+    const Column& col = cols[c];
+    if (col.bad_line && (col.nonfinite_line == 0 || col.bad_line < col.nonfinite_line))
+      throw InputError(source, col.bad_line, field_name(c), fmt::format("not a number: '{}'", col.bad_text));
+    if (col.nonfinite_line)
+      throw InputError(source, col.nonfinite_line, field_name(c), fmt::format("NaN or Inf not allowed: '{}'", col.nonfinite_text));
+  };
+
+  // The value column the user asked for, if any.
+  constexpr std::size_t kNone = static_cast<std::size_t>(-1);
+  std::optional<std::size_t> value_col;
+  std::size_t time_col = kNone;
+  if (options.column) {
+    const std::string& c = *options.column;
+    if (all_digits(c)) {
+      const std::size_t idx = std::stoul(c);
+      if (idx >= ncols)
+        throw InputError(source, header_line, "column", fmt::format("column index {} out of range: the file has {} columns", idx, ncols));
+      value_col = idx;
+    } else {
+      if (header.empty())
+        throw InputError(source, header_line, "column", fmt::format("column '{}' asked by name but the file has no header", c));
+      for (std::size_t i = 0; i < ncols && !value_col; ++i)
+        if (header[i] == c) value_col = i;
+      for (std::size_t i = 0; i < ncols && !value_col; ++i)
+        if (lower(header[i]) == lower(c)) value_col = i;
+      if (!value_col) {
+        std::string names;
+        for (const auto& h : header) names += (names.empty() ? "" : ", ") + h;
+        throw InputError(source, header_line, "column", fmt::format("no column named '{}' (columns: {})", c, names));
+      }
+    }
+  }
+
+  // The time column: by name; else, without a header, column 0 of two; else the first column
+  // that increases strictly at a regular step (not one named like an index).
+  if (ncols > 1) {
+    if (!header.empty()) {
+      for (std::size_t i = 0; i < ncols && time_col == kNone; ++i)
+        if (is_time_name_with_unit(header[i])) {
+          time_col = i;
+          rec.time_rule = "name";
+        }
+    } else if (ncols == 2) {
+      time_col = 0;
+      rec.time_rule = "first of two unnamed columns";
+    }
+    if (time_col != kNone && value_col && time_col == *value_col) {
+      if (header.empty()) time_col = kNone;  // two unnamed columns, the user picked column 0 as values
+      else throw InputError(source, header_line, "column", fmt::format("column '{}' is the time column", *options.column));
+    }
+    if (time_col == kNone) {
+      for (std::size_t i = 0; i < ncols && time_col == kNone; ++i) {
+        if ((value_col && i == *value_col) || cols[i].bad_line || cols[i].nonfinite_line) continue;
+        if (!header.empty() && is_index_name(header[i])) continue;
+        const auto& v = cols[i].values;
+        if (v.size() < 3) continue;
+        bool increasing = true;
+        for (std::size_t k = 1; k < v.size() && increasing; ++k) increasing = v[k] > v[k - 1];
+        if (!increasing) continue;
+        std::vector<double> dt(v.size() - 1);
+        for (std::size_t k = 0; k + 1 < v.size(); ++k) dt[k] = v[k + 1] - v[k];
+        const double dm = median(dt);
+        const bool regular = std::all_of(dt.begin(), dt.end(), [&](double d) { return std::fabs(d - dm) <= options.max_dt_deviation * dm; });
+        // An explicit rate it disagrees with means this column is something else (a counter).
+        const bool agrees = !options.rate_hz || std::fabs(*options.rate_hz - 1.0 / dm) <= 0.01 / dm;
+        if (regular && agrees) {
+          time_col = i;
+          rec.time_rule = "strictly increasing at a regular step";
+        }
+      }
+    }
+  }
+  // Default value column: the first numeric column that is not time (else the first non-time
+  // one, whose error then says what is wrong with it).
+  for (std::size_t i = 0; i < ncols && !value_col; ++i)
+    if (i != time_col && cols[i].bad_line == 0) value_col = i;
+  if (!value_col) value_col = time_col == 0 ? 1 : 0;
+  rec.column = header.empty() ? fmt::format("#{}", *value_col) : header[*value_col];
+  if (time_col != kNone) require_numeric(time_col);
+  require_numeric(*value_col);
+  rec.values = std::move(cols[*value_col].values);
   if (rec.values.size() < options.min_samples)
     throw InputError(source, fmt::format("too few samples: {}, need at least {}", rec.values.size(), options.min_samples));
 
-  if (time_col) {
+  if (time_col != kNone) {
+    const std::size_t tc = time_col;
+    std::vector<double>& times = cols[tc].values;
+    rec.time_column = header.empty() ? fmt::format("#{}", tc) : header[tc];
+    for (std::size_t i = 1; i < times.size(); ++i)
+      if (!(times[i] > times[i - 1]))
+        throw InputError(source, row_lines[i], field_name(tc),
+                         fmt::format("time must increase strictly: {} after {}", times[i], times[i - 1]));
     if (times.size() < 2) throw InputError(source, "a time column needs at least 2 rows to give a sample rate");
     std::vector<double> dt(times.size() - 1);
     for (std::size_t i = 0; i + 1 < times.size(); ++i) dt[i] = times[i + 1] - times[i];
     const double dt_median = median(dt);
     for (std::size_t i = 0; i < dt.size(); ++i)
       if (std::fabs(dt[i] - dt_median) > options.max_dt_deviation * dt_median)
-        throw InputError(source, row_lines[i + 1], field_name(*time_col),
+        throw InputError(source, row_lines[i + 1], field_name(tc),
                          fmt::format("irregular sampling: step {} s against a median step of {} s "
                                      "(tolerance {} %)", dt[i], dt_median, options.max_dt_deviation * 100.0));
     // Rounded to 12 significant digits: the decimal time column cannot resolve more, and
@@ -296,7 +470,12 @@ Record parse_csv_record(std::string_view text, const std::string& source, const 
   } else if (options.rate_hz) {
     rec.rate_hz = *options.rate_hz;
   } else {
-    throw InputError(source, "no sample rate: the file has no time column, give the rate (--rate)");
+    std::string names;
+    for (const auto& h : header) names += (names.empty() ? "" : ", ") + h;
+    throw InputError(source, fmt::format(
+        "no sample rate: the file has no time column ({}no column named time/t/timestamp and none increasing at a regular "
+        "step); add --rate HZ, the sample rate in Hz{}",
+        names.empty() ? "" : "columns " + names + "; ", ncols > 1 ? ", and --column NAME to pick the signal" : ""));
   }
   return rec;
 }

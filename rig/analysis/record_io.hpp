@@ -3,13 +3,17 @@
 // input; nothing is skipped silently.
 //
 // CSV: fields separated by ';', ',', tab or runs of spaces — detected on the first non-comment
-// line in that order of preference (a ';' anywhere means ';'). Lines starting with '#' are
-// comments; blank lines are allowed only at the end. The first line is a header when any of its
-// fields is not a number. Every line must have the header's (or first line's) field count.
-// A time column is the one whose header is time, time_s, t, t_s or timestamp (any case); with no
-// header and exactly two columns, column 0 is time and column 1 the value. The value column is
-// `column` (0-based index or header name), else the first column that is not the time column.
-// Only the value and time columns are parsed as numbers (others may hold anything).
+// line in that order of preference (a ';' anywhere outside quotes means ';'). RFC 4180 quoting:
+// a field in double quotes may hold delimiters, line ends and "" (a quote). Records end at LF,
+// CR or CRLF. A UTF-8 byte-order mark is skipped. Lines starting with '#' are comments; blank
+// lines are allowed only at the end. The first line is a header when any of its fields is not
+// a number. Every line must have the header's (or first line's) field count.
+// The time column: the one whose header is time, t or timestamp, bare or with a seconds unit
+// (time_s, t_s, "time, s", "Time [s]", any case); else, with no header and exactly two columns,
+// column 0; else the first column that increases strictly at a regular step (not one named like
+// an index: index, sample, n, ...; not one that disagrees with an explicit rate). The value
+// column is `column` (0-based index or header name), else the first column that is not time.
+// Only the value and time columns must be numbers (others may hold anything).
 //
 // Sample rate: an explicit rate_hz, or 1 / median(dt) of the time column (to 12 significant digits). Time must increase
 // strictly; spacing is refused as irregular when any dt differs from the median by more than
@@ -42,6 +46,9 @@ struct Record {
   std::string column;                        // CSV value column's header name, or "#<index>"
   std::string sha256;                        // of the file's bytes, lower-case hex
   std::optional<std::vector<double>> time_s; // the time column, when the file had one
+  std::string time_column;                   // its header name or "#<index>"
+  std::string time_rule;                     // how it was recognised: "name", "first of two unnamed
+                                             //   columns", "strictly increasing at a regular step"
 };
 
 Record read_record(const std::string& path, const ReadOptions& options = {});

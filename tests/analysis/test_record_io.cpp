@@ -213,3 +213,72 @@ TEST(RecordIoRealData, Adis16405StaticRecord) {
   // The sensor's LSB is 0.05 deg/s: every value is a multiple of it.
   for (std::size_t i = 0; i < 1000; ++i) EXPECT_NEAR(std::remainder(r.values[i], 0.05), 0.0, 1e-9);
 }
+
+// ---- the record-reading cases of issue #11 (each failed before the RFC 4180 reader) ----
+
+TEST_F(RecordIo, Utf8ByteOrderMarkIsNotPartOfTheTimeColumnName) {
+  // Excel's "CSV UTF-8": with the BOM kept, "time_s" was not recognised and the time column
+  // became the signal (a replay then streamed 0, 0.01, 0.02, ...).
+  const auto path = write("bom.csv", "\xEF\xBB\xBFtime_s,gyro_x_dps\n0,0.25\n0.01,-0.05\n0.02,0.1\n");
+  const auto r = read_record(path);
+  EXPECT_EQ(r.values, (std::vector<double>{0.25, -0.05, 0.1}));
+  EXPECT_EQ(r.column, "gyro_x_dps");
+  EXPECT_EQ(r.time_column, "time_s");
+  EXPECT_NEAR(r.rate_hz, 100.0, 1e-9);
+}
+
+TEST_F(RecordIo, QuotedHeaderFieldWithDelimiterAndUnit) {
+  const auto path = write("quoted.csv", "\"time, s\",\"gyro \"\"x\"\", deg/s\"\n0,1.5\n0.5,2.5\n1.0,3.5\n");
+  const auto r = read_record(path);
+  EXPECT_EQ(r.values, (std::vector<double>{1.5, 2.5, 3.5}));
+  EXPECT_EQ(r.time_column, "time, s");
+  EXPECT_EQ(r.time_rule, "name");
+  EXPECT_EQ(r.column, "gyro \"x\", deg/s");
+  EXPECT_NEAR(r.rate_hz, 2.0, 1e-12);
+}
+
+TEST_F(RecordIo, CrOnlyLfAndCrlfLineEnds) {
+  for (const auto& [name, eol] : std::vector<std::pair<std::string, std::string>>{{"cr.csv", "\r"}, {"lf.csv", "\n"}, {"crlf.csv", "\r\n"}}) {
+    const std::string text = "t,v" + eol + "0,4" + eol + "0.1,5" + eol + "0.2,6" + eol;
+    const auto r = read_record(write(name, text));
+    EXPECT_EQ(r.values, (std::vector<double>{4, 5, 6})) << name;
+    EXPECT_NEAR(r.rate_hz, 10.0, 1e-9) << name;
+  }
+  // Line numbers count CR-only ends too.
+  const auto bad = write("cr_bad.csv", "t,v\r0,4\r0.1,x\r");
+  expect_error(bad, {}, {bad + ":3", "column 1 'v'", "not a number: 'x'"});
+}
+
+TEST_F(RecordIo, QuotedFieldsHoldLineEndsAndLineNumbersStayTrue) {
+  // A note column with a quoted line break; the error after it names the physical line.
+  const auto path = write("notes.csv", "t,note,v\n0,\"first\nsecond\",1\n0.1,plain,2\n0.2,\"a, b\",zz\n");
+  ReadOptions v;
+  v.column = "v";
+  expect_error(path, v, {path + ":5", "column 2 'v'", "not a number: 'zz'"});
+  const auto ok = write("notes_ok.csv", "t,note,v\n0,\"first\r\nsecond\",1\n0.1,plain,2\n0.2,\"a, b\",3\n");
+  EXPECT_EQ(read_record(ok).values, (std::vector<double>{1, 2, 3}));  // default: the first numeric non-time column
+  expect_error(write("open.csv", "t,v\n0,\"1\n0.1,2\n"), {}, {"quoted field is not closed"});
+}
+
+TEST_F(RecordIo, TimeColumnRecognisedByBeingMonotonic) {
+  const auto r = read_record(write("elapsed.csv", "elapsed,gyro\n10.00,1\n10.25,2\n10.50,3\n10.75,4\n"));
+  EXPECT_EQ(r.time_column, "elapsed");
+  EXPECT_EQ(r.time_rule, "strictly increasing at a regular step");
+  EXPECT_EQ(r.values, (std::vector<double>{1, 2, 3, 4}));
+  EXPECT_NEAR(r.rate_hz, 4.0, 1e-12);
+  // Three unnamed columns, time in the middle.
+  const auto r3 = read_record(write("three.txt", "5 0.0 7\n6 0.1 8\n4 0.2 9\n"));
+  EXPECT_EQ(r3.time_column, "#1");
+  EXPECT_EQ(r3.values, (std::vector<double>{5, 6, 4}));
+  // A sample counter is not time, and neither is a column an explicit rate contradicts.
+  expect_error(write("counter.csv", "sample,gyro\n0,1\n1,3\n2,2\n"), {}, {"no sample rate", "--rate HZ"});
+  const auto c = read_record(write("counter2.txt", "0 1 5\n1 3 6\n2 2 4\n"), at_rate(100));
+  EXPECT_FALSE(c.time_s.has_value());
+  EXPECT_EQ(c.values, (std::vector<double>{0, 1, 2}));  // column 0: a counter at 1 Hz, not 100
+}
+
+TEST_F(RecordIo, NoTimeColumnSaysWhichFlagToAdd) {
+  const auto path = write("xyz.csv", "gyro_x_dps,gyro_y_dps\n0.05,0.1\n-0.05,0.15\n0.0,0.1\n");
+  expect_error(path, {}, {path, "no sample rate", "no time column", "columns gyro_x_dps, gyro_y_dps", "add --rate HZ",
+                          "--column NAME"});
+}
