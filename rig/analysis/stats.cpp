@@ -222,7 +222,25 @@ StationarityTest stationarity_test(std::span<const double> x, std::size_t interv
   return t;
 }
 
+namespace {
+ChiSquareTest chi_square_impl(std::span<const double> x, std::size_t bins, BinRule rule, double alpha,
+                              const Quantization* q);
+}  // namespace
+
 ChiSquareTest chi_square_normal_test(std::span<const double> x, std::size_t bins, BinRule rule, double alpha) {
+  if (rule == BinRule::kQuantizationLevels)
+    throw std::invalid_argument("chi-square test: quantization-level cells need the step (chi_square_normal_lsb_test)");
+  return chi_square_impl(x, bins, rule, alpha, nullptr);
+}
+
+ChiSquareTest chi_square_normal_lsb_test(std::span<const double> x, const Quantization& q, double alpha) {
+  if (!q.quantized || !(q.lsb > 0.0)) throw std::invalid_argument("chi-square test: the series is not quantized");
+  return chi_square_impl(x, q.levels, BinRule::kQuantizationLevels, alpha, &q);
+}
+
+namespace {
+ChiSquareTest chi_square_impl(std::span<const double> x, std::size_t bins, BinRule rule, double alpha,
+                              const Quantization* q) {
   if (bins < 4) throw std::invalid_argument("chi-square test needs at least 4 bins (dof = bins - 3)");
   const std::size_t n = x.size();
   ChiSquareTest t;
@@ -245,12 +263,21 @@ ChiSquareTest chi_square_normal_test(std::span<const double> x, std::size_t bins
     for (std::size_t i = 1; i < bins; ++i)
       edges.push_back(boost::math::quantile(fitted, static_cast<double>(i) / static_cast<double>(bins)));
     edges.push_back(kInf);
-  } else {
+  } else if (rule == BinRule::kEqualWidth) {
     const auto [lo_it, hi_it] = std::minmax_element(x.begin(), x.end());
     const double lo = *lo_it, width = (*hi_it - *lo_it) / static_cast<double>(bins);
     edges.push_back(-kInf);
     for (std::size_t i = 1; i < bins; ++i) edges.push_back(lo + width * static_cast<double>(i));
     edges.push_back(kInf);
+  } else {
+    // One cell per quantization level k: [(k - 1/2) lsb, (k + 1/2) lsb) + offset, the outer two
+    // open. The edges fall midway between levels, so no level is split between two cells.
+    const auto [lo_it, hi_it] = std::minmax_element(x.begin(), x.end());
+    const double k_lo = std::round((*lo_it - q->offset) / q->lsb), k_hi = std::round((*hi_it - q->offset) / q->lsb);
+    edges.push_back(-kInf);
+    for (double k = k_lo; k < k_hi; k += 1.0) edges.push_back((k + 0.5) * q->lsb + q->offset);
+    edges.push_back(kInf);
+    t.bins_requested = edges.size() - 1;
   }
   auto cell_probability = [&](double a, double b) {
     const double pa = std::isinf(a) ? 0.0 : boost::math::cdf(fitted, a);
@@ -268,7 +295,7 @@ ChiSquareTest chi_square_normal_test(std::span<const double> x, std::size_t bins
     expected[i] = rule == BinRule::kEqualProbability ? nd / static_cast<double>(bins)
                                                      : nd * cell_probability(edges[i], edges[i + 1]);
 
-  if (rule == BinRule::kEqualWidth) {
+  if (rule != BinRule::kEqualProbability) {
     // Merge left to right until each group expects >= 5; a short tail joins the last group.
     std::vector<double> e2{edges.front()}, o2, x2;
     double o_acc = 0.0, e_acc = 0.0;
@@ -315,9 +342,109 @@ ChiSquareTest chi_square_normal_test(std::span<const double> x, std::size_t bins
   t.expected = std::move(expected);
   return t;
 }
+}  // namespace
 
 const char* to_string(BinRule rule) noexcept {
-  return rule == BinRule::kEqualProbability ? "equal_probability" : "equal_width";
+  switch (rule) {
+    case BinRule::kEqualProbability: return "equal_probability";
+    case BinRule::kEqualWidth: return "equal_width";
+    case BinRule::kQuantizationLevels: return "quantization_levels";
+  }
+  return "?";
+}
+
+Quantization detect_quantization(std::span<const double> x, std::size_t max_levels) {
+  Quantization q;
+  if (x.size() < 2) {
+    q.reason = "fewer than 2 samples";
+    return q;
+  }
+  // Candidate step: the smallest gap between distinct values of a prefix (cheap, and a
+  // quantized record shows its adjacent levels within the first few thousand samples).
+  std::vector<double> u(x.begin(), x.begin() + static_cast<std::ptrdiff_t>(std::min<std::size_t>(x.size(), 20000)));
+  std::sort(u.begin(), u.end());
+  u.erase(std::unique(u.begin(), u.end()), u.end());
+  if (u.size() < 2) {
+    q.reason = "the record's first samples are all equal";
+    return q;
+  }
+  double step = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 1; i < u.size(); ++i) step = std::min(step, u[i] - u[i - 1]);
+  const double scale = std::max(std::fabs(u.front()), std::fabs(u.back()));
+  // Values printed in decimal are multiples of the step only to within their rounding.
+  const double tol = 1e-6 * step + 64.0 * std::numeric_limits<double>::epsilon() * scale;
+  if (!(step > 16.0 * tol)) {
+    q.reason = "distinct values closer than the resolution of their decimal form";
+    return q;
+  }
+  q.offset = u.front() - std::floor(u.front() / step) * step;
+  if (q.offset > step - tol) q.offset -= step;
+  const auto [lo_it, hi_it] = std::minmax_element(x.begin(), x.end());
+  const double k_lo = std::round((*lo_it - q.offset) / step), k_hi = std::round((*hi_it - q.offset) / step);
+  if (k_hi - k_lo + 1.0 > static_cast<double>(max_levels)) {
+    q.reason = fmt::format("more than {} levels of step {:g}: not a quantized record", max_levels, step);
+    return q;
+  }
+  std::vector<char> seen(static_cast<std::size_t>(k_hi - k_lo) + 1, 0);
+  double worst = 0.0;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    const double k = std::round((x[i] - q.offset) / step);
+    const double off = std::fabs(x[i] - q.offset - k * step);
+    worst = std::max(worst, off);
+    if (off > tol) {
+      q.reason = fmt::format("sample {} ({:g}) is not a multiple of {:g}", i, x[i], step);
+      return q;
+    }
+    seen[static_cast<std::size_t>(k - k_lo)] = 1;
+  }
+  q.quantized = true;
+  q.lsb = step;
+  q.levels = static_cast<std::size_t>(std::count(seen.begin(), seen.end(), 1));
+  q.span_levels = seen.size();
+  q.max_deviation = worst;
+  return q;
+}
+
+namespace {
+PortmanteauTest portmanteau(std::span<const double> x, std::size_t lags, std::size_t fitted, double alpha, bool ljung) {
+  const std::size_t n = x.size();
+  if (lags <= fitted)
+    throw std::invalid_argument(fmt::format("{} test: {} lags leave no degrees of freedom after {} fitted parameters",
+                                            ljung ? "Ljung-Box" : "Box-Pierce", lags, fitted));
+  if (n <= lags + 1) throw std::invalid_argument(fmt::format("portmanteau test: {} samples for {} lags", n, lags));
+  const double m = mean(x);
+  double c0 = 0.0;
+  for (double v : x) c0 += (v - m) * (v - m);
+  if (!(c0 > 0.0)) throw std::invalid_argument("portmanteau test of a constant series");
+  PortmanteauTest t;
+  t.name = ljung ? "Ljung-Box" : "Box-Pierce";
+  t.lags = lags;
+  t.fitted = fitted;
+  t.alpha = alpha;
+  const double nd = static_cast<double>(n);
+  double q = 0.0;
+  for (std::size_t k = 1; k <= lags; ++k) {
+    double ck = 0.0;
+    for (std::size_t i = k; i < n; ++i) ck += (x[i] - m) * (x[i - k] - m);
+    const double rho = ck / c0;  // as R's acf: biased, about the mean
+    t.autocorrelations.push_back(rho);
+    q += ljung ? rho * rho / (nd - static_cast<double>(k)) : rho * rho;
+  }
+  t.statistic = ljung ? nd * (nd + 2.0) * q : nd * q;
+  t.dof = static_cast<double>(lags - fitted);
+  const boost::math::chi_squared chi2(t.dof);
+  t.critical_value = boost::math::quantile(chi2, 1.0 - alpha);
+  t.p_value = boost::math::cdf(boost::math::complement(chi2, t.statistic));
+  t.pass = t.statistic <= t.critical_value;
+  return t;
+}
+}  // namespace
+
+PortmanteauTest ljung_box_test(std::span<const double> x, std::size_t lags, std::size_t fitted, double alpha) {
+  return portmanteau(x, lags, fitted, alpha, true);
+}
+PortmanteauTest box_pierce_test(std::span<const double> x, std::size_t lags, std::size_t fitted, double alpha) {
+  return portmanteau(x, lags, fitted, alpha, false);
 }
 
 }  // namespace rig::analysis

@@ -96,8 +96,22 @@ struct StationarityTest {
 };
 StationarityTest stationarity_test(std::span<const double> x, std::size_t intervals = 20, double alpha = 0.05);
 
+// Quantization of a record: the step (LSB) every sample is a multiple of (up to an offset and
+// the rounding of its decimal form), found as the smallest gap between distinct values and
+// checked on every sample. The ADIS16405 gyro: lsb 0.05 deg/s.
+struct Quantization {
+  bool quantized = false;
+  double lsb = 0.0;
+  double offset = 0.0;           // levels are offset + k lsb (0 for the usual sensor)
+  std::size_t levels = 0;        // distinct levels occupied
+  std::size_t span_levels = 0;   // levels from the minimum to the maximum
+  double max_deviation = 0.0;    // largest |x - nearest level|
+  std::string reason;            // why not quantized
+};
+Quantization detect_quantization(std::span<const double> x, std::size_t max_levels = 100000);
+
 // Chi-square goodness of fit to a normal with the sample mean and variance.
-enum class BinRule { kEqualProbability, kEqualWidth };
+enum class BinRule { kEqualProbability, kEqualWidth, kQuantizationLevels };
 struct ChiSquareTest {
   BinRule rule = BinRule::kEqualProbability;
   std::size_t bins_requested = 0;
@@ -121,6 +135,31 @@ struct ChiSquareTest {
 ChiSquareTest chi_square_normal_test(std::span<const double> x, std::size_t bins = 20,
                                      BinRule rule = BinRule::kEqualProbability, double alpha = 0.05);
 
+// Cells aligned to the quantization: one per level (edges midway between levels), merged left to
+// right until each expects >= 5. On a quantized record the equal-probability edges fall between
+// levels at arbitrary fractions, and the test then measures the binning, not the distribution.
+ChiSquareTest chi_square_normal_lsb_test(std::span<const double> x, const Quantization& q, double alpha = 0.05);
+
 const char* to_string(BinRule rule) noexcept;
+
+// Portmanteau tests of residual whiteness on the sample autocorrelations rho_1..rho_h (about the
+// mean, biased: as R's acf): Ljung-Box Q = n (n + 2) sum rho_k^2 / (n - k), Box-Pierce
+// Q = n sum rho_k^2, against chi-square with h - fitted degrees of freedom (fitted = p + q of
+// the model whose residuals these are; R's Box.test(x, lag = h, type, fitdf = fitted)).
+struct PortmanteauTest {
+  std::string name;  // "Ljung-Box" or "Box-Pierce"
+  std::size_t lags = 0;
+  std::size_t fitted = 0;
+  double statistic = 0.0;
+  double dof = 0.0;
+  double critical_value = 0.0;
+  double p_value = 1.0;
+  double alpha = 0.05;
+  bool pass = true;  // whiteness not rejected
+  std::vector<double> autocorrelations;
+};
+// Throws std::invalid_argument when lags <= fitted or n <= lags + 1.
+PortmanteauTest ljung_box_test(std::span<const double> x, std::size_t lags, std::size_t fitted, double alpha = 0.05);
+PortmanteauTest box_pierce_test(std::span<const double> x, std::size_t lags, std::size_t fitted, double alpha = 0.05);
 
 }  // namespace rig::analysis

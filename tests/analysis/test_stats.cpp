@@ -3,7 +3,10 @@
 // ("Random Data", table of r_{n;alpha}), closed forms, and second computations in the tests.
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <numeric>
+#include <random>
+#include <set>
 #include <stdexcept>
 #include <vector>
 
@@ -13,6 +16,7 @@
 #include "rig/analysis/stats.hpp"
 
 using namespace rig::analysis;
+namespace ra = rig::analysis;
 
 namespace {
 std::vector<double> normals(std::uint64_t seed, std::size_t n, double sd = 1.0, double mu = 0.0) {
@@ -288,4 +292,111 @@ TEST(ChiSquare, RefusesTooFewSamplesOrBins) {
   const auto x = normals(8, 50);
   EXPECT_THROW(chi_square_normal_test(x, 20), std::invalid_argument);  // 2.5 per bin
   EXPECT_THROW(chi_square_normal_test(x, 3), std::invalid_argument);
+}
+
+// ---- quantization, LSB-aligned chi-square, portmanteau tests (issue #11 item 3) ----
+
+namespace {
+std::vector<double> quantized_normal(std::size_t n, double sd, double lsb, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> normal(0.0, sd);
+  std::vector<double> x(n);
+  for (auto& v : x) v = std::round(normal(rng) / lsb) * lsb;
+  return x;
+}
+}  // namespace
+
+TEST(Quantization, FindsTheStepOfARoundedSeries) {
+  const auto x = quantized_normal(100000, 0.35, 0.05, 7);
+  const auto q = ra::detect_quantization(x);
+  ASSERT_TRUE(q.quantized) << q.reason;
+  EXPECT_NEAR(q.lsb, 0.05, 1e-12);
+  EXPECT_NEAR(q.offset, 0.0, 1e-12);
+  EXPECT_LE(q.max_deviation, 1e-12);
+  // Levels occupied: exactly the distinct values.
+  std::set<long> levels;
+  for (double v : x) levels.insert(std::lround(v / 0.05));
+  EXPECT_EQ(q.levels, levels.size());
+  // Decimal text rounding (0.35 is not a multiple of 0.05 in binary) is tolerated; an offset grid too.
+  std::vector<double> shifted{0.35 + 0.01, -0.05 + 0.01, 0.8 + 0.01, 0.75 + 0.01, 0.01};
+  const auto qs = ra::detect_quantization(shifted);
+  ASSERT_TRUE(qs.quantized) << qs.reason;
+  EXPECT_NEAR(qs.lsb, 0.05, 1e-12);
+  EXPECT_NEAR(qs.offset, 0.01, 1e-12);
+}
+
+TEST(Quantization, ContinuousDataIsNotQuantized) {
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  std::vector<double> x(5000);
+  for (auto& v : x) v = normal(rng);
+  const auto q = ra::detect_quantization(x);
+  EXPECT_FALSE(q.quantized);
+  EXPECT_FALSE(q.reason.empty());
+  // One sample off the grid anywhere (here past the prefix that proposes the step) is enough.
+  auto y = quantized_normal(30000, 0.35, 0.05, 1);
+  y[25000] += 0.013;
+  const auto qy = ra::detect_quantization(y);
+  EXPECT_FALSE(qy.quantized);
+  EXPECT_NE(qy.reason.find("sample 25000"), std::string::npos) << qy.reason;
+}
+
+TEST(ChiSquareLsb, CellsAlignedToLevelsMatchADirectComputation) {
+  // n = 1e6 rounded normal draws: the equal-probability edges split levels and reject hugely;
+  // the level-aligned cells see a normal (the rounding of a normal is what the cells integrate).
+  const double sd = 0.35, lsb = 0.05;
+  const auto x = quantized_normal(1000000, sd, lsb, 11);
+  const auto q = ra::detect_quantization(x);
+  ASSERT_TRUE(q.quantized);
+  const auto eq = ra::chi_square_normal_test(x, 20, ra::BinRule::kEqualProbability);
+  const auto lv = ra::chi_square_normal_lsb_test(x, q);
+  EXPECT_FALSE(eq.pass);
+  EXPECT_GT(eq.statistic, 100.0 * lv.statistic);
+  EXPECT_TRUE(lv.pass) << lv.statistic << " on " << lv.dof;
+  EXPECT_EQ(std::string(ra::to_string(lv.rule)), "quantization_levels");
+  // Second method: counts per level with a map, expected from erfc, tails merged while < 5.
+  const double m = ra::mean(x), s = std::sqrt(ra::variance(x));
+  std::map<long, double> count;
+  for (double v : x) count[std::lround(v / lsb)] += 1.0;
+  const long k_lo = count.begin()->first, k_hi = count.rbegin()->first;
+  auto cdf = [&](double z) { return 0.5 * std::erfc(-(z - m) / (s * std::sqrt(2.0))); };
+  std::vector<double> o, e;
+  double oa = 0, ea = 0;
+  for (long k = k_lo; k <= k_hi; ++k) {
+    const double lo = k == k_lo ? 0.0 : cdf((static_cast<double>(k) - 0.5) * lsb);
+    const double hi = k == k_hi ? 1.0 : cdf((static_cast<double>(k) + 0.5) * lsb);
+    oa += count.count(k) ? count[k] : 0.0;
+    ea += 1e6 * (hi - lo);
+    if (ea >= 5.0) { o.push_back(oa); e.push_back(ea); oa = ea = 0; }
+  }
+  if (ea > 0 || oa > 0) { o.back() += oa; e.back() += ea; }
+  double stat = 0;
+  for (std::size_t i = 0; i < o.size(); ++i) stat += (o[i] - e[i]) * (o[i] - e[i]) / e[i];
+  EXPECT_EQ(lv.bins, o.size());
+  EXPECT_NEAR(lv.statistic, stat, 1e-6 * stat);
+  EXPECT_EQ(lv.dof, static_cast<double>(o.size()) - 3.0);
+}
+
+TEST(Portmanteau, MatchesRBoxTestWithFitdf) {
+  // tests/analysis/oracles/box_test_R.R (R 4.2.2 Box.test), figures in box_test_R.txt.
+  std::vector<double> sine(1000), mod(1000);
+  for (long k = 0; k < 1000; ++k) {
+    sine[static_cast<std::size_t>(k)] = std::sin(0.3 * static_cast<double>(k)) + 0.5 * static_cast<double>((k * 7919) % 1000) / 1000.0;
+    mod[static_cast<std::size_t>(k)] = static_cast<double>((k * k * 7919 + k * 104729) % 1009) / 1009.0;
+  }
+  struct Ref { const std::vector<double>* x; bool ljung; std::size_t lag, fitdf; double stat, p; };
+  const Ref refs[] = {
+      {&sine, true, 20, 3, 8535.801254, 0.0},          {&sine, false, 10, 0, 4420.522115, 0.0},
+      {&mod, true, 20, 3, 52.94815046, 1.456043218e-05}, {&mod, true, 10, 0, 35.72112557, 9.398683355e-05},
+      {&mod, true, 5, 2, 9.297978001, 0.02558056012},    {&mod, true, 40, 3, 90.32383418, 2.361982161e-06},
+      {&mod, false, 20, 3, 52.34321122, 1.814921535e-05}, {&mod, false, 5, 2, 9.255627834, 0.0260783413},
+      {&mod, false, 40, 3, 88.50950943, 4.15085972e-06},
+  };
+  for (const auto& r : refs) {
+    const auto t = r.ljung ? ra::ljung_box_test(*r.x, r.lag, r.fitdf) : ra::box_pierce_test(*r.x, r.lag, r.fitdf);
+    EXPECT_NEAR(t.statistic, r.stat, 1e-8 * r.stat) << t.name << " lag " << r.lag;
+    EXPECT_EQ(t.dof, static_cast<double>(r.lag - r.fitdf));
+    EXPECT_NEAR(t.p_value, r.p, 1e-8 + 1e-7 * r.p) << t.name << " lag " << r.lag;
+  }
+  EXPECT_THROW(ra::ljung_box_test(mod, 3, 3), std::invalid_argument);
 }
