@@ -40,6 +40,7 @@ struct Opts {
   std::string models = "AR(1),AR(2),AR(3),ARMA(1,1),ARMA(2,1)";
   std::string select = "paper";
   std::string model_out;
+  std::size_t lb_lags = 20;
   bool json = false;
 };
 
@@ -116,6 +117,8 @@ struct Checks {
   StationarityTest stationarity;
   ChiSquareTest chi_probability;
   ChiSquareTest chi_width;
+  Quantization quantization;
+  std::optional<ChiSquareTest> chi_levels;  // when the series is quantized
   bool pass() const { return zero_mean.pass && stationarity.pass && chi_probability.pass; }
 };
 
@@ -126,6 +129,9 @@ Checks run_checks(std::span<const double> x, const Opts& o, const std::string& w
     c.stationarity = stationarity_test(x, o.intervals, o.alpha);
     c.chi_probability = chi_square_normal_test(x, o.bins, BinRule::kEqualProbability, o.alpha);
     c.chi_width = chi_square_normal_test(x, o.bins, BinRule::kEqualWidth, o.alpha);
+    c.quantization = detect_quantization(x);
+    if (c.quantization.quantized && c.quantization.span_levels >= 4)
+      c.chi_levels = chi_square_normal_lsb_test(x, c.quantization, o.alpha);
     return c;
   } catch (const std::invalid_argument& e) {
     throw rig::InputError(o.file, fmt::format("checks of the {} series: {}", what, e.what()));
@@ -141,6 +147,11 @@ json checks_json(const Checks& c) {
   runs["interval_variances"] = runs_json(c.stationarity.variance);
   json chi = chi_json(c.chi_probability);
   chi["equal_width"] = chi_json(c.chi_width);
+  chi["quantization_levels"] = c.chi_levels ? chi_json(*c.chi_levels) : json(nullptr);
+  const auto& q = c.quantization;
+  json quant = q.quantized ? json{{"quantized", true}, {"lsb", q.lsb}, {"offset", q.offset}, {"levels", q.levels},
+                                  {"span_levels", q.span_levels}, {"max_deviation", q.max_deviation}}
+                           : json{{"quantized", false}, {"reason", q.reason}};
   return {{"zero_mean",
            {{"statistic", z.t_statistic},
             {"p_value", z.p_value},
@@ -160,6 +171,7 @@ json checks_json(const Checks& c) {
               {"pass", z.effective_pass}}}}},
           {"runs", runs},
           {"chi_square", chi},
+          {"quantization", quant},
           {"pass", c.pass()}};
 }
 
@@ -181,16 +193,30 @@ void print_checks(const std::string& title, const Checks& c) {
   runs_line("mean square", c.stationarity.mean_square);
   runs_line("mean", c.stationarity.mean);
   runs_line("variance", c.stationarity.variance);
-  for (const auto* t : {&c.chi_probability, &c.chi_width})
-    fmt::print("  chi-square     {:<17} chi2 = {:.4g}, {} bins, dof {:.0f}, critical {:.4g}, p = {:.3g}  -> {}\n",
-               to_string(t->rule), t->statistic, t->bins, t->dof, t->critical_value, t->p_value, verdict(t->pass));
+  std::vector<const ChiSquareTest*> chis{&c.chi_probability, &c.chi_width};
+  if (c.chi_levels) chis.push_back(&*c.chi_levels);
+  for (const auto* t : chis)
+    fmt::print("  chi-square     {:<19} chi2 = {:.4g}, {} bins, dof {:.0f}, critical {:.4g}, p = {:.3g}  -> {}{}\n",
+               to_string(t->rule), t->statistic, t->bins, t->dof, t->critical_value, t->p_value, verdict(t->pass),
+               t->rule == BinRule::kQuantizationLevels ? "  (one cell per level)" : "");
+  if (c.quantization.quantized)
+    fmt::print("  quantization   step {:g} ({} levels occupied): the equal-probability edges split levels, so that\n"
+               "                 statistic measures the binning; the level-aligned cells test the distribution\n",
+               c.quantization.lsb, c.quantization.levels);
 }
 
 struct ModelRow {
   ArmaOrder order;
   std::optional<ArmaFit> fit;
   std::string error;
+  std::optional<PortmanteauTest> ljung_box, box_pierce;
 };
+
+json portmanteau_json(const std::optional<PortmanteauTest>& t) {
+  if (!t) return nullptr;
+  return {{"statistic", t->statistic}, {"lags", t->lags}, {"fitted_parameters", t->fitted}, {"dof", t->dof},
+          {"critical_value", t->critical_value}, {"p_value", t->p_value}, {"alpha", t->alpha}, {"pass", t->pass}};
+}
 
 json model_json(const ModelRow& row) {
   if (!row.fit) {
@@ -230,8 +256,43 @@ json model_json(const ModelRow& row) {
           {"iterations", f.iterations},
           {"method", f.method},
           {"start", f.start},
+          {"newton_decrement", f.newton_decrement},
+          {"ridge", f.ridge ? json(f.ridge_note) : json(nullptr)},
+          {"ljung_box", portmanteau_json(row.ljung_box)},
+          {"box_pierce", portmanteau_json(row.box_pierce)},
           {"warnings", f.warnings}};
 }
+
+// The paper's Table 1 against ours: variance of the series over that of the ARMA(2,1) one-step
+// prediction errors. The paper's 38x cannot come from one-step errors of its own model, whose
+// gamma(0) / sigma2 (the ratio those errors give on any long record of it) is barely above 1.
+struct Table1 {
+  static constexpr double kPaperSeriesVariance = 4.3452e-7, kPaperResidualVariance = 1.1516e-8;
+  double paper_ratio = kPaperSeriesVariance / kPaperResidualVariance;
+  double paper_model_ratio = 0.0;  // gamma(0) / sigma2 of phi = (1.023, -0.042), theta = -0.997
+  std::optional<std::string> model;  // ours: ARMA(2,1) when fitted, else the selected model
+  double series_variance = 0.0, residual_variance = 0.0, ratio = 0.0;
+};
+Table1 table1(double pre_variance, const std::vector<ArmaFit>& fits, std::optional<std::size_t> chosen) {
+  Table1 t;
+  const std::vector<double> ar{1.023, -0.042}, ma{-0.997};
+  t.paper_model_ratio = arma_autocovariance(ar, ma, 1.0, 0)[0];
+  const ArmaFit* f = nullptr;
+  for (const auto& fit : fits)
+    if (fit.p == 2 && fit.q == 1) f = &fit;
+  if (!f && chosen) f = &fits[*chosen];
+  if (f) {
+    t.model = f->name();
+    t.series_variance = pre_variance;
+    t.residual_variance = f->residual_variance;
+    t.ratio = pre_variance / f->residual_variance;
+  }
+  return t;
+}
+const char* kTable1Reason =
+    "the paper's own ARMA(2,1) gives one-step prediction errors whose variance is its series' variance divided by "
+    "gamma(0)/sigma2 = {:.4f}: a series so nearly white cannot have one-step errors 38x smaller, so the paper's "
+    "Table 1 figure is not reproducible as one-step prediction errors (the paper does not say how it was computed)";
 
 int run(const Opts& o) {
   if (!(o.alpha > 0.0 && o.alpha < 1.0)) throw rig::InputError("--alpha", fmt::format("must be in (0, 1), got {}", o.alpha));
@@ -266,10 +327,24 @@ int run(const Opts& o) {
   std::vector<ModelRow> rows;
   std::vector<ArmaFit> fits;
   std::vector<std::size_t> fit_row;  // index into rows of each fit
-  for (const auto& order : orders) {
-    ModelRow row{order, std::nullopt, {}};
+  // All orders in one call: they share the autocovariances and the nested fits. Should that
+  // fail as a whole, each order is fitted on its own so one bad order does not hide the others.
+  std::vector<ArmaFit> together;
+  try {
+    together = fit_arma_models(pre.residual, orders);
+  } catch (const std::exception&) {
+    together.clear();
+  }
+  for (std::size_t i = 0; i < orders.size(); ++i) {
+    ModelRow row{orders[i], std::nullopt, {}, std::nullopt, std::nullopt};
     try {
-      row.fit = fit_arma(pre.residual, order);
+      row.fit = together.empty() ? fit_arma(pre.residual, orders[i]) : together[i];
+      const std::size_t fitted = static_cast<std::size_t>(orders[i].p + orders[i].q);
+      if (o.lb_lags > fitted && row.fit->residuals.size() > o.lb_lags + 1) {
+        row.ljung_box = ljung_box_test(row.fit->residuals, o.lb_lags, fitted, o.alpha);
+        row.box_pierce = box_pierce_test(row.fit->residuals, o.lb_lags, fitted, o.alpha);
+      }
+      row.fit->residuals = {};  // not needed past here
       fits.push_back(*row.fit);
       fit_row.push_back(rows.size());
     } catch (const std::exception& e) {
@@ -310,7 +385,8 @@ int run(const Opts& o) {
     doc["record"] = {{"source", rec.source},     {"sha256", rec.sha256},     {"column", rec.column},
                      {"samples", rec.values.size()}, {"rate_hz", rec.rate_hz},
                      {"duration_s", static_cast<double>(rec.values.size()) / rec.rate_hz},
-                     {"time_column", rec.time_s.has_value()}, {"mean", raw_mean}, {"variance", raw_var}};
+                     {"time_column", rec.time_s.has_value()}, {"time_column_name", rec.time_s ? json(rec.time_column) : json(nullptr)},
+                     {"time_rule", rec.time_s ? json(rec.time_rule) : json(nullptr)}, {"mean", raw_mean}, {"variance", raw_var}};
     doc["options"] = {{"alpha", o.alpha}, {"intervals", o.intervals}, {"bins", o.bins}, {"detrend", o.detrend},
                       {"detrend_alpha", o.detrend_alpha}, {"select", o.select}, {"models", o.models}};
     doc["checks_raw"] = checks_json(raw);
@@ -339,6 +415,14 @@ int run(const Opts& o) {
     } else {
       doc["selected"] = nullptr;
     }
+    const Table1 t1 = table1(pre_var, fits, sel ? std::optional<std::size_t>(sel->chosen) : std::nullopt);
+    doc["table1"] = {{"paper", {{"series_variance", Table1::kPaperSeriesVariance},
+                                {"residual_variance", Table1::kPaperResidualVariance},
+                                {"ratio", t1.paper_ratio}, {"model_ratio", t1.paper_model_ratio}}},
+                     {"ours", t1.model ? json{{"model", *t1.model}, {"series_variance", t1.series_variance},
+                                              {"residual_variance", t1.residual_variance}, {"ratio", t1.ratio}}
+                                       : json(nullptr)},
+                     {"reason", fmt::format(fmt::runtime(kTable1Reason), t1.paper_model_ratio)}};
     if (!o.model_out.empty()) doc["model_out"] = o.model_out;
     fmt::print("{}\n", doc.dump(2));
     return rig::kExitOk;
@@ -346,7 +430,7 @@ int run(const Opts& o) {
 
   fmt::print("record    {} [{}]: {} samples at {} Hz ({:.1f} s){}\n", rec.source, rec.column, rec.values.size(),
              rec.rate_hz, static_cast<double>(rec.values.size()) / rec.rate_hz,
-             rec.time_s ? ", rate from the time column" : "");
+             rec.time_s ? fmt::format(", rate from the time column '{}' ({})", rec.time_column, rec.time_rule) : std::string{});
   fmt::print("sha256    {}\n", rec.sha256);
   print_checks("Checks of the recorded series (section 2):", raw);
   fmt::print("\nPre-processing (section 3): trend of degree {} removed ({})\n", pre.trend.degree, pre.trend.method);
@@ -380,6 +464,26 @@ int run(const Opts& o) {
     for (std::size_t i = 0; i < f.ma.size(); ++i) coeffs += fmt::format(" theta{}={:.6g}", i + 1, f.ma[i]);
     fmt::print("  {:<11}{} sigma2={:.6g}\n", f.name(), coeffs, f.sigma2);
   }
+  fmt::print("\nResidual whiteness (one-step prediction errors; dof = lags - fitted parameters):\n");
+  for (const auto& row : rows) {
+    if (!row.fit || !row.ljung_box) continue;
+    const auto& lb = *row.ljung_box;
+    const auto& bp = *row.box_pierce;
+    fmt::print("  {:<11} Ljung-Box Q = {:.4g} ({} lags, dof {:.0f}), p = {:.3g} -> {};  Box-Pierce Q = {:.4g}, p = {:.3g} -> {}\n",
+               row.fit->name(), lb.statistic, lb.lags, lb.dof, lb.p_value, verdict(lb.pass), bp.statistic, bp.p_value,
+               verdict(bp.pass));
+  }
+  for (const auto& row : rows)
+    if (row.fit && row.fit->ridge) fmt::print("  {:<11} {}\n", row.fit->name(), row.fit->ridge_note);
+  {
+    const Table1 t1 = table1(pre_var, fits, sel ? std::optional<std::size_t>(sel->chosen) : std::nullopt);
+    fmt::print("\nTable 1 beside the paper's (series variance / {} residual variance):\n", t1.model.value_or("model"));
+    fmt::print("  paper        {:.5g} / {:.5g} = {:.1f}x\n", Table1::kPaperSeriesVariance, Table1::kPaperResidualVariance,
+               t1.paper_ratio);
+    if (t1.model)
+      fmt::print("  this record  {:.5g} / {:.5g} = {:.3f}x\n", t1.series_variance, t1.residual_variance, t1.ratio);
+    fmt::print("  Why not 38x: {}\n", fmt::format(fmt::runtime(kTable1Reason), t1.paper_model_ratio));
+  }
   if (sel) {
     fmt::print("\nSelected: {} (rule '{}'); smallest residual variance (paper): {}; smallest BIC: {}\n",
                fits[sel->chosen].name(), sel->used, fits[sel->paper_rule].name(), fits[sel->bic].name());
@@ -407,6 +511,8 @@ const bool registered = rig::cli::register_command(
        sub.add_option("--select", o->select, "model selection: paper (smallest residual variance) or bic")
            ->capture_default_str();
        sub.add_option("--model-out", o->model_out, "write the selected model to this TOML file");
+       sub.add_option("--lb-lags", o->lb_lags, "lags of the Ljung-Box / Box-Pierce tests on each model's residuals")
+           ->capture_default_str();
        sub.add_flag("--json", o->json, "one JSON document on stdout");
        return [o] { return run(*o); };
      }});
