@@ -1,6 +1,9 @@
 // Allan deviation against published tables (NIST SP 1065 / Riley's test suite) and closed forms.
 #include <cmath>
 #include <cstdint>
+#include <fstream>
+#include <span>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -172,4 +175,152 @@ TEST(Allan, RejectsBadInput) {
 TEST(Allan, EdfWhiteFm) {
   // Closed form at N = 1001 phase points, m = 1: (3*1000/2 - 2*999/1001) * 4/9.
   EXPECT_NEAR(ra::allan_edf_white_fm(1000, 1), (1500.0 - 1998.0 / 1001.0) * 4.0 / 9.0, 1e-9);
+}
+
+// ---- noise-type EDF, read-offs with intervals, first flat minimum (issue #11 item 4) ----
+
+namespace {
+// Monte Carlo EDF: 2 avar^2 / Var(avar_hat) over independent records (the chi-square relation
+// the EDF stands for).
+double monte_carlo_edf(std::size_t n, std::size_t m, bool random_walk, std::uint64_t seed) {
+  ra::NormalGenerator gen(seed);
+  const int reps = 3000;
+  std::vector<double> est;
+  std::vector<double> y(n);
+  for (int r = 0; r < reps; ++r) {
+    double walk = 0.0;
+    for (auto& v : y) {
+      walk += gen.normal();
+      v = random_walk ? walk : gen.normal();
+    }
+    est.push_back(ra::overlapping_allan_variance(y, m));
+  }
+  double mean = 0.0;
+  for (double e : est) mean += e;
+  mean /= reps;
+  double var = 0.0;
+  for (double e : est) var += (e - mean) * (e - mean);
+  var /= reps - 1;
+  return 2.0 * mean * mean / var;
+}
+}  // namespace
+
+TEST(AllanEdf, HoweAllanBarnesFormulasAgainstMonteCarlo) {
+  // SP 1065 Table 5 at N = 1001 phase points, m = 10, against 3000 simulated records (the
+  // Monte Carlo EDF has ~3 % relative standard error; the approximations claim a few %).
+  const double white = ra::allan_edf(1000, 10, ra::AllanNoise::kWhiteFM);
+  const double rw = ra::allan_edf(1000, 10, ra::AllanNoise::kRandomWalkFM);
+  EXPECT_NEAR(white, (3.0 * 1000 / 20 - 2.0 * 999 / 1001) * 400.0 / 405.0, 1e-9);
+  EXPECT_NEAR(rw, 999.0 / 10 * (1000.0 * 1000 - 30.0 * 1000 + 400) / (998.0 * 998.0), 1e-9);
+  EXPECT_NEAR(monte_carlo_edf(1000, 10, false, 5), white, 0.12 * white);
+  EXPECT_NEAR(monte_carlo_edf(1000, 10, true, 6), rw, 0.15 * rw);
+  // Flicker FM (the flat floor) has far fewer degrees of freedom than white FM at long tau:
+  // 5 N^2 / (4 m (N + 3m)) at N = 1e6 + 1, m = 8192 is 149, white FM gives 181.
+  EXPECT_NEAR(ra::allan_edf(1000000, 8192, ra::AllanNoise::kFlickerFM), 5e12 / (4.0 * 8192 * (1e6 + 3 * 8192)), 1.0);
+  EXPECT_NEAR(ra::allan_edf(1000000, 8192, ra::AllanNoise::kWhiteFM), 181.1, 0.1);
+  EXPECT_EQ(ra::noise_for_slope(-0.5), ra::AllanNoise::kWhiteFM);
+  EXPECT_EQ(ra::noise_for_slope(0.02), ra::AllanNoise::kFlickerFM);
+  EXPECT_EQ(ra::noise_for_slope(0.5), ra::AllanNoise::kRandomWalkFM);
+  EXPECT_EQ(ra::noise_for_slope(-1.0), ra::AllanNoise::kWhitePM);
+}
+
+TEST(AllanReadOff, FirstFlatMinimumAndGlobalMinimumWithIntervals) {
+  // A hand-built curve: falls at -1/2, a first flat dip at point 4, rises, a lower late dip at 7.
+  ra::AllanCurve c;
+  c.rate_hz = 1.0;
+  const double adev[] = {1.0, 0.707, 0.5, 0.354, 0.30, 0.32, 0.31, 0.25, 0.40};
+  for (int i = 0; i < 9; ++i) {
+    ra::AllanPoint p;
+    p.m = std::size_t{1} << i;
+    p.tau_s = static_cast<double>(p.m);
+    p.adev = adev[i];
+    p.edf = 100.0 / (i + 1);
+    p.lo = 0.9 * p.adev;
+    p.hi = 1.2 * p.adev;
+    c.points.push_back(p);
+  }
+  const auto t = ra::read_noise_terms(c);
+  ASSERT_TRUE(t.bias_instability.found);
+  EXPECT_EQ(t.bias_instability.point, 4u);
+  EXPECT_DOUBLE_EQ(t.bias_instability.value, 0.30 / ra::kBiasInstabilityFactor);
+  EXPECT_DOUBLE_EQ(t.bias_instability.lo, 0.9 * 0.30 / ra::kBiasInstabilityFactor);
+  EXPECT_DOUBLE_EQ(t.bias_instability.hi, 1.2 * 0.30 / ra::kBiasInstabilityFactor);
+  EXPECT_DOUBLE_EQ(t.bias_instability.edf, 20.0);
+  EXPECT_DOUBLE_EQ(t.bias_instability.minimum, 0.30);
+  ASSERT_TRUE(t.bias_instability_global.found);
+  EXPECT_EQ(t.bias_instability_global.point, 7u);
+  EXPECT_DOUBLE_EQ(t.bias_instability_global.edf, 12.5);
+  // ARW from the -1/2 region left of the first minimum, its interval through the same line.
+  ASSERT_TRUE(t.arw.found);
+  const auto& p = c.points[t.arw.point];
+  EXPECT_DOUBLE_EQ(t.arw.value, p.adev * std::sqrt(p.tau_s));
+  EXPECT_DOUBLE_EQ(t.arw.lo, p.lo * std::sqrt(p.tau_s));
+  EXPECT_DOUBLE_EQ(t.arw.hi, p.hi * std::sqrt(p.tau_s));
+  EXPECT_LE(t.arw.point, 4u);
+}
+
+TEST(AllanShortTau, SlopeFollowsTheLag1AutocorrelationNotQuantization) {
+  // An AR(1) rate with rho = 0.17 quantized at 0.05 (the ADIS16405's statistics). Quantizing a
+  // RATE adds white rate noise (slope -1/2, not the -1 of quantized angle), so the first octave's
+  // slope is set by the autocorrelation: avar(1) = g0 - g1, avar(2) = (4 g0 + 2 (g1 - 2 g2 - g3)) / 8
+  // (second differences of pair means), with g the sample autocovariances.
+  ra::NormalGenerator gen(17);
+  const std::size_t n = 400000;
+  std::vector<double> y(n);
+  double v = 0.0;
+  for (auto& s : y) {
+    v = 0.17 * v + 0.345 * gen.normal();
+    s = std::round(v / 0.05) * 0.05;
+  }
+  double mean = 0.0;
+  for (double s : y) mean += s;
+  mean /= static_cast<double>(n);
+  double g[4] = {};
+  for (int k = 0; k < 4; ++k) {
+    for (std::size_t i = static_cast<std::size_t>(k); i < n; ++i) g[k] += (y[i] - mean) * (y[i - static_cast<std::size_t>(k)] - mean);
+    g[k] /= static_cast<double>(n);
+  }
+  const double predicted = 0.5 * std::log2(((4 * g[0] + 2 * (g[1] - 2 * g[2] - g[3])) / 8.0) / (g[0] - g[1]));
+  const std::size_t f[] = {1, 2};
+  const auto c = ra::allan_deviation(y, 100.0, f);
+  const double measured = std::log2(c.points[1].adev / c.points[0].adev);
+  EXPECT_NEAR(measured, predicted, 0.003);
+  EXPECT_NEAR(measured, -0.32, 0.02);  // far from -1/2 (white) and from -1 (quantized angle)
+}
+
+TEST(AllanShortTau, AdisRecordSlopeIsItsAutocorrelation) {
+  const std::string path = std::string(RIG_SHARED_DIR) + "/data/adis16405-static-100hz.csv";
+  std::ifstream in(path);
+  if (!in) GTEST_SKIP() << "real record not present (" << path << "): skipped";
+  std::string line;
+  std::getline(in, line);
+  std::vector<double> y;
+  while (std::getline(in, line)) y.push_back(std::stod(line.substr(0, line.find(','))));
+  const std::size_t n = y.size();
+  double mean = 0.0;
+  for (double s : y) mean += s;
+  mean /= static_cast<double>(n);
+  double g[4] = {};
+  for (int k = 0; k < 4; ++k) {
+    for (std::size_t i = static_cast<std::size_t>(k); i < n; ++i) g[k] += (y[i] - mean) * (y[i - static_cast<std::size_t>(k)] - mean);
+    g[k] /= static_cast<double>(n);
+  }
+  EXPECT_NEAR(g[1] / g[0], 0.17, 0.005);  // lag-1 autocorrelation of gyro_x
+  const double predicted = 0.5 * std::log2(((4 * g[0] + 2 * (g[1] - 2 * g[2] - g[3])) / 8.0) / (g[0] - g[1]));
+  const std::size_t f[] = {1, 2};
+  const auto c = ra::allan_deviation(y, 100.0, f);
+  const double measured = std::log2(c.points[1].adev / c.points[0].adev);
+  EXPECT_NEAR(measured, -0.31, 0.005);
+  EXPECT_NEAR(measured, predicted, 0.002);
+}
+
+TEST(Allan, FloatSamplesGiveTheDoubleCurve) {
+  ra::NormalGenerator gen(3);
+  std::vector<float> yf(50000);
+  for (auto& v : yf) v = static_cast<float>(2.5 + 0.01 * gen.normal());
+  const std::vector<double> yd(yf.begin(), yf.end());
+  const auto factors = ra::allan_factors(yf.size(), ra::TauSpacing::kOctave);
+  const auto a = ra::allan_deviation(std::span<const float>(yf), 100.0, factors);
+  const auto b = ra::allan_deviation(std::span<const double>(yd), 100.0, factors);
+  for (std::size_t i = 0; i < factors.size(); ++i) EXPECT_DOUBLE_EQ(a.points[i].adev, b.points[i].adev);
 }
