@@ -49,12 +49,139 @@ struct Compensated {
   double value() const { return hi + lo; }
 };
 
+// kLanes doubles as one GCC/Clang vector: the lane loops below are written on whole vectors, so
+// they compile to SSE2 pairs on the baseline, AVX2 or AVX-512 registers in the clones below.
+using Lanes = double __attribute__((vector_size(kLanes * sizeof(double))));
+using LaneMask = long long __attribute__((vector_size(kLanes * sizeof(long long))));
+
+// Function multi-versioning (resolved once at load): the same source for the baseline and for
+// AVX2 / AVX-512 machines. Not under the sanitizers (their runtime starts after ifunc resolvers).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__SANITIZE_ADDRESS__) && !defined(__clang__)
+#define RIG_LANE_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
+#else
+#define RIG_LANE_CLONES
+#endif
+
+struct LaneState {
+  double ssq[kLanes];     // sum v^2 / f
+  double logsum[kLanes];  // sum ln f
+};
+
+// The exact filter of kLanes models: transient (Riccati) until every lane's P has settled,
+// then the steady-state recursion rewritten as a(k+1) = (phi - g) a0 + a(shifted) + g y(k), whose
+// dependency chain per sample is one multiply and one add.
+template <int R>
+inline __attribute__((always_inline)) void exact_lanes(const double* y, std::size_t n, const double (&phi_in)[R][kLanes],
+                                                        const double (&rr_in)[R][kLanes], const double (&p_in)[R][R][kLanes],
+                                                        LaneState& out) {
+  Lanes phi[R], rr[R], a[R], p[R][R];
+  for (int i = 0; i < R; ++i) {
+    for (int l = 0; l < kLanes; ++l) {
+      phi[i][l] = phi_in[i][l];
+      rr[i][l] = rr_in[i][l];
+      a[i][l] = 0.0;
+      for (int j = 0; j < R; ++j) p[i][j][l] = p_in[i][j][l];
+    }
+  }
+  Compensated ssq[kLanes], logsum[kLanes];
+  Lanes block = {}, prod;
+  for (int l = 0; l < kLanes; ++l) prod[l] = 1.0;
+  std::size_t t = 0;
+  bool steady = false;
+  int in_block = 0;
+  auto flush = [&] {
+    for (int l = 0; l < kLanes; ++l) {
+      ssq[l].add(block[l]);
+      logsum[l].add(std::log(prod[l]));
+      block[l] = 0.0;
+      prod[l] = 1.0;
+    }
+  };
+  for (; t < n; ++t) {
+    const double yt = y[t];
+    const Lanes f = p[0][0];
+    const Lanes inv_f = 1.0 / f;
+    const Lanes v = yt - a[0];
+    block += v * v * inv_f;
+    prod *= f;
+    if (++in_block == 32) {
+      flush();
+      in_block = 0;
+    }
+    Lanes pc[R];
+    for (int i = 0; i < R; ++i) pc[i] = p[i][0];
+    const Lanes a0 = a[0];
+    for (int i = 0; i < R; ++i) {
+      const Lanes gain = i + 1 < R ? phi[i] + pc[i + 1] * inv_f : phi[i];
+      a[i] = i + 1 < R ? phi[i] * a0 + a[i + 1] + gain * v : phi[i] * a0 + gain * v;
+    }
+    LaneMask moving = {};
+    // In place, ascending: entry (i, j) reads (i+1, j+1), not yet overwritten.
+    for (int i = 0; i < R; ++i) {
+      for (int j = 0; j < R; ++j) {
+        const Lanes mij = (i + 1 < R && j + 1 < R) ? p[i + 1][j + 1] - pc[i + 1] * pc[j + 1] * inv_f : Lanes{};
+        const Lanes pn = mij + rr[i] * rr[j];
+        const Lanes d = pn - p[i][j];
+        moving |= (d * d > 1e-28 * pn * pn);  // |change| > 1e-14 |new|, squared: no abs needed
+        p[i][j] = pn;
+      }
+    }
+    bool any = false;
+    for (int l = 0; l < kLanes; ++l) any = any || moving[l] != 0;
+    if (!any) {
+      ++t;
+      steady = true;
+      break;
+    }
+  }
+  flush();
+  if (steady && t < n) {
+    const Lanes f = p[0][0];
+    Lanes c[R], g[R];
+    for (int i = 0; i < R; ++i) {
+      g[i] = i + 1 < R ? phi[i] + p[i + 1][0] / f : phi[i];
+      c[i] = phi[i] - g[i];
+    }
+    for (int l = 0; l < kLanes; ++l) logsum[l].add(static_cast<double>(n - t) * std::log(f[l]));
+    Compensated steady_sum[kLanes];
+    Lanes s = {};
+    while (t < n) {
+      const std::size_t end = std::min(n, t + 256);
+      for (; t < end; ++t) {
+        const double yt = y[t];
+        const Lanes v = yt - a[0];
+        s += v * v;
+        const Lanes a0 = a[0];
+        for (int i = 0; i + 1 < R; ++i) a[i] = c[i] * a0 + (a[i + 1] + g[i] * yt);
+        a[R - 1] = c[R - 1] * a0 + g[R - 1] * yt;
+      }
+      for (int l = 0; l < kLanes; ++l) steady_sum[l].add(s[l]);
+      s = Lanes{};
+    }
+    for (int l = 0; l < kLanes; ++l) ssq[l].add(steady_sum[l].value() / f[l]);
+  }
+  for (int l = 0; l < kLanes; ++l) {
+    out.ssq[l] = ssq[l].value();
+    out.logsum[l] = logsum[l].value();
+  }
+}
+
+#define RIG_EXACT_LANES(R)                                                                                     \
+  RIG_LANE_CLONES void exact_lanes_##R(const double* y, std::size_t n, const double (&phi)[R][kLanes],          \
+                                       const double (&rr)[R][kLanes], const double (&p)[R][R][kLanes], LaneState& out) { \
+    exact_lanes<R>(y, n, phi, rr, p, out);                                                                     \
+  }
+RIG_EXACT_LANES(1)
+RIG_EXACT_LANES(2)
+RIG_EXACT_LANES(3)
+RIG_EXACT_LANES(4)
+#undef RIG_EXACT_LANES
+
 template <int R>
 void exact_chunk(std::span<const double> y, const StateModel* models, int count, double* out) {
-  constexpr int L = kLanes;
-  double phi[R][L], rr[R][L], a[R][L] = {}, p[R][R][L];
-  bool valid[L];
-  for (int l = 0; l < L; ++l) {
+  double phi[R][kLanes], rr[R][kLanes], p[R][R][kLanes];
+  bool valid[kLanes];
+  for (int l = 0; l < kLanes; ++l) {
     const StateModel& m = models[std::min(l, count - 1)];
     double pl[R][R];
     valid[l] = stationary_covariance<R>(m, pl);
@@ -64,99 +191,15 @@ void exact_chunk(std::span<const double> y, const StateModel* models, int count,
       for (int j = 0; j < R; ++j) p[i][j][l] = valid[l] ? pl[i][j] : (i == 0 && j == 0 ? 1.0 : 0.0);
     }
   }
-  const std::size_t n = y.size();
-  Compensated ssq[L], logsum[L];
-  double block[L] = {}, prod[L];
-  for (int l = 0; l < L; ++l) prod[l] = 1.0;
-  std::size_t t = 0;
-  bool steady = false;
-  int in_block = 0;
-  for (; t < n; ++t) {
-    const double yt = y[t];
-    double f[L], inv_f[L], v[L], pc[R][L];
-    for (int l = 0; l < L; ++l) {
-      f[l] = p[0][0][l];
-      inv_f[l] = 1.0 / f[l];
-      v[l] = yt - a[0][l];
-      block[l] += v[l] * v[l] * inv_f[l];
-      prod[l] *= f[l];
-    }
-    if (++in_block == 32) {
-      for (int l = 0; l < L; ++l) {
-        ssq[l].add(block[l]);
-        logsum[l].add(std::log(prod[l]));
-        block[l] = 0.0;
-        prod[l] = 1.0;
-      }
-      in_block = 0;
-    }
-    for (int i = 0; i < R; ++i)
-      for (int l = 0; l < L; ++l) pc[i][l] = p[i][0][l];
-    for (int l = 0; l < L; ++l) {
-      const double a0 = a[0][l];
-      for (int i = 0; i < R; ++i) {
-        const double gain = phi[i][l] + (i + 1 < R ? pc[i + 1][l] * inv_f[l] : 0.0);
-        a[i][l] = phi[i][l] * a0 + (i + 1 < R ? a[i + 1][l] : 0.0) + gain * v[l];
-      }
-    }
-    bool all_steady = true;
-    for (int l = 0; l < L; ++l) {
-      double change = 0.0, scale = 0.0;
-      // In place, ascending: entry (i, j) reads (i+1, j+1), not yet overwritten.
-      for (int i = 0; i < R; ++i) {
-        for (int j = 0; j < R; ++j) {
-          const double mij = (i + 1 < R && j + 1 < R) ? p[i + 1][j + 1][l] - pc[i + 1][l] * pc[j + 1][l] * inv_f[l] : 0.0;
-          const double pn = mij + rr[i][l] * rr[j][l];
-          change = std::max(change, std::abs(pn - p[i][j][l]));
-          scale = std::max(scale, std::abs(pn));
-          p[i][j][l] = pn;
-        }
-      }
-      all_steady = all_steady && change <= 1e-14 * scale;
-    }
-    if (all_steady) {
-      ++t;
-      steady = true;
-      break;
-    }
-  }
-  for (int l = 0; l < L; ++l) {
-    ssq[l].add(block[l]);
-    logsum[l].add(std::log(prod[l]));
-    block[l] = 0.0;
-  }
-  if (steady && t < n) {
-    double gain[R][L], inv_f[L];
-    for (int l = 0; l < L; ++l) {
-      inv_f[l] = 1.0 / p[0][0][l];
-      for (int i = 0; i < R; ++i) gain[i][l] = phi[i][l] + (i + 1 < R ? p[i + 1][0][l] * inv_f[l] : 0.0);
-      logsum[l].add(static_cast<double>(n - t) * std::log(p[0][0][l]));
-    }
-    double steady_ssq[L] = {};
-    Compensated steady_sum[L];
-    while (t < n) {
-      const std::size_t end = std::min(n, t + 64);
-      for (; t < end; ++t) {
-        const double yt = y[t];
-        for (int l = 0; l < L; ++l) {
-          const double v = yt - a[0][l];
-          steady_ssq[l] += v * v;
-          const double a0 = a[0][l];
-          for (int i = 0; i + 1 < R; ++i) a[i][l] = phi[i][l] * a0 + a[i + 1][l] + gain[i][l] * v;
-          a[R - 1][l] = phi[R - 1][l] * a0 + gain[R - 1][l] * v;
-        }
-      }
-      for (int l = 0; l < L; ++l) {
-        steady_sum[l].add(steady_ssq[l]);
-        steady_ssq[l] = 0.0;
-      }
-    }
-    for (int l = 0; l < L; ++l) ssq[l].add(steady_sum[l].value() * inv_f[l]);
-  }
-  const double dn = static_cast<double>(n);
+  LaneState st;
+  if constexpr (R == 1) exact_lanes_1(y.data(), y.size(), phi, rr, p, st);
+  else if constexpr (R == 2) exact_lanes_2(y.data(), y.size(), phi, rr, p, st);
+  else if constexpr (R == 3) exact_lanes_3(y.data(), y.size(), phi, rr, p, st);
+  else exact_lanes_4(y.data(), y.size(), phi, rr, p, st);
+  const double dn = static_cast<double>(y.size());
   for (int l = 0; l < count; ++l) {
-    const double s2 = ssq[l].value() / dn;
-    const double f = 0.5 * dn * (kLog2PiPlus1 + std::log(s2)) + 0.5 * logsum[l].value();
+    const double s2 = st.ssq[l] / dn;
+    const double f = 0.5 * dn * (kLog2PiPlus1 + std::log(s2)) + 0.5 * st.logsum[l];
     out[l] = valid[l] && s2 > 0.0 && std::isfinite(f) ? f : kInf;
   }
 }
@@ -826,6 +869,7 @@ ArmaFit fit_order(Context& ctx, int p, int q) {
   // model). The Whittle search cannot see it (the component lives at lags beyond its reach), and
   // on some records it is the optimum, so it is always tried on the exact likelihood: a grid of
   // (r_a, r_m) in one pass, then Newton on the exact Hessian from the best.
+  const int passes_polish = exact.passes();
   if (p > 0 && q > 0) {
     const ArmaFit& lower = p - 1 + q - 1 > 0 ? fit_order(ctx, p - 1, q - 1) : ArmaFit{};
     const std::vector<double> ar0 = lower.ar;
@@ -863,8 +907,8 @@ ArmaFit fit_order(Context& ctx, int p, int q) {
   const Verdict v = verdict(exact, p, best.beta, best.f, verdict_budget, opt.tolerance);
   ctx.evaluations += exact.evaluations();
   if (std::getenv("RIG_ARMA_TRACE"))
-    fmt::print(stderr, "trace ({},{}): {} candidates, {} distinct, exact passes {} (+{} verdict), whittle evals {}, best {} f {:.4f}\n", p, q,
-               candidates.size(), distinct.size(), passes_before_verdict, exact.passes() - passes_before_verdict,
+    fmt::print(stderr, "trace ({},{}): {} candidates, {} distinct, exact passes {} polish, {} ridge/nested (+{} verdict), whittle evals {}, best {} f {:.4f}\n", p, q,
+               candidates.size(), distinct.size(), passes_polish, passes_before_verdict - passes_polish, exact.passes() - passes_before_verdict,
                ctx.whittle.evaluations(), best.start, best.f);
   ArmaFit fit = finish(ctx, p, q, v.beta, v, best.start, best.iterations + v.iterations);
   ctx.fits[key] = fit;
