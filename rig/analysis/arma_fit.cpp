@@ -13,10 +13,10 @@
 
 #include <Eigen/Dense>
 #include <fmt/format.h>
-#include <unsupported/Eigen/FFT>
 
 #include "rig/analysis/arma.hpp"
 #include "rig/analysis/arma_detail.hpp"
+#include "rig/analysis/autocovariance.hpp"
 #include "rig/analysis/model_file.hpp"
 
 namespace rig::analysis {
@@ -259,19 +259,8 @@ class Whittle {
   Whittle(std::span<const double> y, std::size_t max_lag) : n_(static_cast<double>(y.size())) {
     const std::size_t n = y.size();
     max_lag = std::min(max_lag, n - 1);
-    std::size_t nfft = 1;
-    while (nfft < n + max_lag) nfft <<= 1;
-    max_lag = std::min(n - 1, nfft - n);  // what the padding resolves without wrap-around
-    std::vector<double> padded(nfft, 0.0);
-    std::copy(y.begin(), y.end(), padded.begin());
-    Eigen::FFT<double> fft;
-    std::vector<std::complex<double>> spectrum;
-    fft.fwd(spectrum, padded);
-    for (auto& c : spectrum) c = std::complex<double>(std::norm(c), 0.0);
-    std::vector<double> acov;
-    fft.inv(acov, spectrum);
-    c_.resize(max_lag + 1);
-    for (std::size_t h = 0; h <= max_lag; ++h) c_[h] = acov[h] / static_cast<double>(n);
+    (void)n;
+    c_ = sample_autocovariances(y, max_lag);
   }
 
   double operator()(std::span<const double> ar, std::span<const double> ma) {
@@ -310,6 +299,10 @@ class Whittle {
     ++evaluations_;
     phi.assign(static_cast<std::size_t>(p), 0.0);
     if (!ma_is_invertible(ma)) return kInf;
+    // Where the inverse model outlives the autocovariances at hand, the truncated sum is no
+    // likelihood at all (it can look better than any real basin): such theta are left to the
+    // explicit near-cancellation search on the exact likelihood.
+    if (!lags_suffice(ma)) return kInf;
     const std::size_t lags = std::min(lags_for(ma, 0), c_.size() - 1 - static_cast<std::size_t>(p));
     // gamma_w: autocovariances of theta(B) w = e, unit variance.
     std::vector<double> inv_ar(ma.size());
@@ -370,6 +363,11 @@ class Whittle {
       lags = need >= static_cast<double>(c_.size() - 1) ? c_.size() - 1 : std::max(lags, static_cast<std::size_t>(need));
     }
     return std::min(lags, c_.size() - 1);
+  }
+  bool lags_suffice(std::span<const double> ma) const {
+    double rho = 0.0;
+    for (const auto& z : ma_reciprocal_roots(ma)) rho = std::max(rho, std::abs(z));
+    return rho < 1e-12 || std::log(1e-13) / std::log(rho) < static_cast<double>(c_.size() - 8);
   }
   double n_;
   std::vector<double> c_;
@@ -600,7 +598,11 @@ struct Verdict {
   double decrement = kInf;
 };
 
-Verdict verdict(ExactBatch& exact, int p, Beta b, double f_b, int budget, double tolerance) {
+// `accurate` = false: off-diagonal Hessian terms by the forward form (1 + 4k + k(k-1)/2 lanes:
+// two passes for ARMA(2,1)), good for Newton directions; true: the central form (four passes),
+// for the verdict and standard errors of a result (the forward form's O(h) error shifted the
+// standard errors of a weakly identified fit by 30 %).
+Verdict verdict(ExactBatch& exact, int p, Beta b, double f_b, int budget, double tolerance, bool accurate = true) {
   Verdict out;
   const std::size_t k = b.size();
   const double h = 2e-3, hg = 1e-4;
@@ -627,6 +629,7 @@ Verdict verdict(ExactBatch& exact, int p, Beta b, double f_b, int budget, double
       for (std::size_t j = i + 1; j < k; ++j)
         for (const double si : {1.0, -1.0})
           for (const double sj : {1.0, -1.0}) {
+            if (!accurate && !(si > 0.0 && sj > 0.0)) continue;
             Eigen::VectorXd x = u;
             x(static_cast<Eigen::Index>(i)) += si * h;
             x(static_cast<Eigen::Index>(j)) += sj * h;
@@ -645,9 +648,15 @@ Verdict verdict(ExactBatch& exact, int p, Beta b, double f_b, int budget, double
     }
     std::size_t o = off0;
     for (std::size_t i = 0; i < k; ++i)
-      for (std::size_t j = i + 1; j < k; ++j, o += 4) {
+      for (std::size_t j = i + 1; j < k; ++j) {
         const auto ii = static_cast<Eigen::Index>(i), jj = static_cast<Eigen::Index>(j);
-        hess(ii, jj) = hess(jj, ii) = (f[o] - f[o + 1] - f[o + 2] + f[o + 3]) / (4.0 * h * h);
+        if (accurate) {
+          hess(ii, jj) = hess(jj, ii) = (f[o] - f[o + 1] - f[o + 2] + f[o + 3]) / (4.0 * h * h);
+          o += 4;
+        } else {
+          hess(ii, jj) = hess(jj, ii) = (f[o] - f[diag0 + 2 * i] - f[diag0 + 2 * j] + f0) / (h * h);
+          o += 1;
+        }
       }
     bool finite = true;
     for (double v : f) finite = finite && std::isfinite(v);
@@ -711,13 +720,13 @@ struct Context {
   int evaluations = 0;
 
   Context(std::span<const double> xs, std::vector<double> ys, double s, const FitOptions& o)
-      : x(xs), y(std::move(ys)), scale(s), whittle(y, 1u << 14), options(o) {}
+      : x(xs), y(std::move(ys)), scale(s), whittle(y, 65536), options(o) {}
 };
 
 // Prefix used only to compute moment starts (Hannan-Rissanen's long AR): a start is a point to
 // optimise from, never a reason to drop a basin.
 std::span<const double> start_sample(const Context& ctx) {
-  return std::span<const double>(ctx.y).first(std::min<std::size_t>(ctx.y.size(), 200000));
+  return std::span<const double>(ctx.y).first(std::min<std::size_t>(ctx.y.size(), 50000));
 }
 
 struct Start {
@@ -875,26 +884,64 @@ ArmaFit fit_order(Context& ctx, int p, int q) {
     const std::vector<double> ar0 = lower.ar;
     std::vector<double> neg_ma0;
     for (double v : lower.ma) neg_ma0.push_back(-v);
-    std::vector<Beta> grid;
-    for (const double ra : {0.9995, 0.9999, 0.99998, 0.999995}) {
-      for (const double rm : {0.998, 0.9995}) {
-        auto ma = times_factor(neg_ma0, rm);
-        for (double& v : ma) v = -v;
-        grid.push_back(to_beta(times_factor(ar0, ra), ma));
+    // The common factor in the coordinates s = ln(1 - r): a grid, then a few 3 x 3 refinements
+    // (8 lanes: one pass each) before Newton takes over on all coefficients.
+    auto ridge_beta = [&](double sa, double sm) {
+      auto ma = times_factor(neg_ma0, 1.0 - std::exp(sm));
+      for (double& v : ma) v = -v;
+      return to_beta(times_factor(ar0, 1.0 - std::exp(sa)), ma);
+    };
+    std::vector<std::pair<double, double>> pts;
+    for (const double ra : {0.9995, 0.9999, 0.99998, 0.999995})
+      for (const double rm : {0.998, 0.9995}) pts.emplace_back(std::log(1.0 - ra), std::log(1.0 - rm));
+    auto evaluate = [&](const std::vector<std::pair<double, double>>& at) {
+      std::vector<Beta> lanes;
+      for (const auto& [sa, sm] : at) lanes.push_back(ridge_beta(sa, sm));
+      return exact(lanes);
+    };
+    std::vector<double> fg = evaluate(pts);
+    auto ib = static_cast<std::size_t>(std::min_element(fg.begin(), fg.end()) - fg.begin());
+    std::pair<double, double> at = pts[ib];
+    double f_at = fg[ib];
+    // Refinement gains were at most ~60 units on the ADIS records: a grid 500 below is left.
+    for (double step = 0.8; step > 0.15 && std::isfinite(f_at) && f_at < best.f + 500.0; step *= 0.5) {
+      std::vector<std::pair<double, double>> around;
+      for (int i = -1; i <= 1; ++i)
+        for (int j = -1; j <= 1; ++j)
+          if (i != 0 || j != 0) around.emplace_back(at.first + i * step, at.second + j * step);
+      const std::vector<double> fa = evaluate(around);
+      const auto ia = static_cast<std::size_t>(std::min_element(fa.begin(), fa.end()) - fa.begin());
+      if (fa[ia] < f_at) {
+        f_at = fa[ia];
+        at = around[ia];
       }
     }
-    const std::vector<double> fg = exact(grid);
-    const auto ib = static_cast<std::size_t>(std::min_element(fg.begin(), fg.end()) - fg.begin());
-    if (std::isfinite(fg[ib])) {
-      const Verdict rv = verdict(exact, p, grid[ib], fg[ib], std::min(12, opt.max_iterations), opt.tolerance);
+    // Newton on every coefficient when the refined ridge is within 50 log-likelihood units of the
+    // best basin so far (on the ADIS records these last steps gained at most 9 units).
+    if (std::isfinite(f_at) && f_at < best.f + 50.0) {
+      const Verdict rv = verdict(exact, p, ridge_beta(at.first, at.second), f_at, std::min(12, opt.max_iterations), opt.tolerance,
+                                 false);
+      if (std::getenv("RIG_ARMA_TRACE"))
+        fmt::print(stderr, "ridge ({},{}): grid best {:.4f}, refined {:.4f} at r_a {:.6f} r_m {:.6f}, Newton {:.4f} in {} iterations; ordinary {:.4f}\n", p, q,
+                   fg[ib], f_at, 1.0 - std::exp(at.first), 1.0 - std::exp(at.second), rv.f, rv.iterations, best.f);
       if (rv.f < best.f) best = {rv.beta, rv.f, rv.iterations, "near-cancellation ridge"};
+    } else if (std::getenv("RIG_ARMA_TRACE")) {
+      fmt::print(stderr, "ridge ({},{}): refined {:.4f}, {:.1f} below the best {:.4f}: not polished\n", p, q, f_at, f_at - best.f, best.f);
     }
   }
   // Lower bounds: every nested exact optimum. Should the polished result fall below one (it
   // would take a basin the Whittle phase misjudged), the nested optimum is polished too.
-  for (const auto& s : starts) {
-    if (s.name.rfind("nested", 0) != 0) continue;
-    const double fs = exact(s.beta);
+  std::vector<const Start*> nested;
+  std::vector<Beta> nested_betas;
+  for (const auto& s : starts)
+    if (s.name.rfind("nested", 0) == 0) {
+      nested.push_back(&s);
+      nested_betas.push_back(s.beta);
+    }
+  const std::vector<double> f_nested = nested_betas.empty() ? std::vector<double>{} : exact(nested_betas);
+  for (std::size_t i = 0; i < nested.size(); ++i) {
+    const Start& s = *nested[i];
+    const double fs = f_nested[i];
     if (fs < best.f - 1e-9) {
       Polished pl = polish(exact, ctx.whittle, p, s.beta, polish_budget, opt.tolerance);
       pl.start = s.name;
@@ -932,13 +979,13 @@ ArmaFit finish(Context& ctx, int p, int q, const Beta& beta, const Verdict& v, c
   fit.evaluations = ctx.evaluations + ctx.whittle.evaluations();
   fit.newton_decrement = v.decrement;
 
-  const ConcentratedLoglik cl = arma_concentrated_loglik(ctx.x, fit.ar, fit.ma);
-  fit.sigma2 = cl.sigma2;
-  fit.loglik = cl.loglik;
+  // Log-likelihood and residuals from one run of the exact filter on the caller's scale.
+  fit.residuals.assign(n, 0.0);
+  const KalmanSums sums = run_filter(ctx.x, fit.ar, fit.ma, fit.residuals.data());
+  fit.loglik = concentrated_from(sums, n, &fit.sigma2);
   const double npar = static_cast<double>(k + 1);
   fit.aic = -2.0 * fit.loglik + 2.0 * npar;
   fit.bic = -2.0 * fit.loglik + npar * std::log(static_cast<double>(n));
-  fit.residuals = arma_residuals(ctx.x, fit.ar, fit.ma);
   double mean = 0.0;
   for (double r : fit.residuals) mean += r;
   mean /= static_cast<double>(n);

@@ -1,4 +1,5 @@
 #include "rig/analysis/stats.hpp"
+#include "rig/analysis/autocovariance.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -10,8 +11,8 @@
 #include <boost/math/distributions/normal.hpp>
 #include <boost/math/distributions/students_t.hpp>
 #include <boost/math/special_functions/binomial.hpp>
+#include <Eigen/Core>
 #include <fmt/format.h>
-#include <unsupported/Eigen/FFT>
 
 namespace rig::analysis {
 namespace {
@@ -62,27 +63,27 @@ double integrated_autocorrelation_time(std::span<const double> x) {
   const std::size_t n = x.size();
   if (n < 4) throw std::invalid_argument("autocorrelation time needs at least 4 samples");
   const double m = mean(x);
-  std::size_t nfft = 1;
-  while (nfft < 2 * n) nfft <<= 1;  // zero padding: linear, not circular, correlation
-  std::vector<double> padded(nfft, 0.0);
-  for (std::size_t i = 0; i < n; ++i) padded[i] = x[i] - m;
-  Eigen::FFT<double> fft;
-  std::vector<std::complex<double>> spectrum;
-  fft.fwd(spectrum, padded);
-  for (auto& c : spectrum) c = std::complex<double>(std::norm(c), 0.0);
-  std::vector<double> acov;
-  fft.inv(acov, spectrum);
-  const double c0 = acov[0];
-  if (!(c0 > 0.0)) throw std::invalid_argument("autocorrelation time of a constant series");
-  // Geyer (1992) initial positive sequence: Gamma_m = rho_2m + rho_2m+1 while Gamma_m > 0.
-  double tau = -1.0;
-  for (std::size_t m2 = 0; m2 + 1 < n; m2 += 2) {
-    const double gamma = (acov[m2] + acov[m2 + 1]) / c0;
-    if (!(gamma > 0.0)) break;
-    tau += 2.0 * gamma;
+  // Geyer (1992) initial positive sequence: Gamma_m = rho_2m + rho_2m+1 while Gamma_m > 0. It
+  // stops within a few lags on drift records: the lags are computed in growing batches (FFT,
+  // zero padded), the whole record only when the sequence runs that long.
+  for (std::size_t lags = std::min<std::size_t>(n - 1, 1024);; lags = std::min(n - 1, lags * 16)) {
+    const std::vector<double> acov = sample_autocovariances(x, lags, m);
+    const double c0 = acov[0];
+    if (!(c0 > 0.0)) throw std::invalid_argument("autocorrelation time of a constant series");
+    double tau = -1.0;
+    bool stopped = false;
+    for (std::size_t m2 = 0; m2 + 1 <= lags; m2 += 2) {
+      const double gamma = (acov[m2] + acov[m2 + 1]) / c0;
+      if (!(gamma > 0.0)) {
+        stopped = true;
+        break;
+      }
+      tau += 2.0 * gamma;
+    }
+    if (stopped || lags >= n - 1) return std::max(tau, 1.0 / static_cast<double>(n));
   }
-  return std::max(tau, 1.0 / static_cast<double>(n));
 }
+
 
 ZeroMeanTest zero_mean_test(std::span<const double> x, double alpha) {
   if (x.size() < 2) throw std::invalid_argument("zero-mean test needs at least 2 samples");
@@ -285,10 +286,32 @@ ChiSquareTest chi_square_impl(std::span<const double> x, std::size_t bins, BinRu
     return pb - pa;
   };
   std::vector<double> observed(edges.size() - 1, 0.0);
-  for (double v : x) {
-    // Cell i holds edges[i] <= v < edges[i+1].
-    const auto it = std::upper_bound(edges.begin() + 1, edges.end() - 1, v);
-    observed[static_cast<std::size_t>(it - edges.begin()) - 1] += 1.0;
+  if (rule == BinRule::kQuantizationLevels) {
+    // The cell is the level index itself.
+    const double k_lo = std::round((*std::min_element(x.begin(), x.end()) - q->offset) / q->lsb);
+    const auto last = static_cast<long long>(observed.size()) - 1;
+    for (double v : x) {
+      const auto k = static_cast<long long>(std::round((v - q->offset) / q->lsb) - k_lo);
+      observed[static_cast<std::size_t>(std::clamp(k, 0LL, last))] += 1.0;
+    }
+  } else {
+    // Cell i holds edges[i] <= v < edges[i+1]: the number of inner edges <= v, by a branchless
+    // binary search over the inner edges padded with +inf to a power of two (a sample costs a
+    // few ns instead of a mispredicted branch per level).
+    std::size_t len = 1;
+    while (len < edges.size() - 2) len <<= 1;
+    std::vector<double> inner(edges.begin() + 1, edges.end() - 1);
+    inner.resize(std::max<std::size_t>(len, 1), kInf);
+    const double* base0 = inner.data();
+    for (double v : x) {
+      const double* b = base0;
+      for (std::size_t n2 = inner.size(); n2 > 1;) {
+        const std::size_t half = n2 / 2;
+        b += b[half - 1] <= v ? half : 0;
+        n2 -= half;
+      }
+      observed[static_cast<std::size_t>(b - base0) + (b[0] <= v ? 1 : 0)] += 1.0;
+    }
   }
   std::vector<double> expected(observed.size());
   for (std::size_t i = 0; i < observed.size(); ++i)
@@ -406,29 +429,35 @@ Quantization detect_quantization(std::span<const double> x, std::size_t max_leve
 }
 
 namespace {
-PortmanteauTest portmanteau(std::span<const double> x, std::size_t lags, std::size_t fitted, double alpha, bool ljung) {
+// rho_1..rho_lags about the mean, biased (as R's acf); Eigen's vectorised dot products.
+std::vector<double> autocorrelations(std::span<const double> x, std::size_t lags) {
   const std::size_t n = x.size();
-  if (lags <= fitted)
-    throw std::invalid_argument(fmt::format("{} test: {} lags leave no degrees of freedom after {} fitted parameters",
-                                            ljung ? "Ljung-Box" : "Box-Pierce", lags, fitted));
-  if (n <= lags + 1) throw std::invalid_argument(fmt::format("portmanteau test: {} samples for {} lags", n, lags));
   const double m = mean(x);
-  double c0 = 0.0;
-  for (double v : x) c0 += (v - m) * (v - m);
+  Eigen::ArrayXd d(static_cast<Eigen::Index>(n));
+  for (std::size_t i = 0; i < n; ++i) d(static_cast<Eigen::Index>(i)) = x[i] - m;
+  const double c0 = d.square().sum();
   if (!(c0 > 0.0)) throw std::invalid_argument("portmanteau test of a constant series");
+  std::vector<double> rho;
+  for (std::size_t k = 1; k <= lags; ++k) {
+    const auto len = static_cast<Eigen::Index>(n - k);
+    rho.push_back((d.tail(len) * d.head(len)).sum() / c0);
+  }
+  return rho;
+}
+
+PortmanteauTest portmanteau(const std::vector<double>& rho, std::size_t n, std::size_t lags, std::size_t fitted, double alpha,
+                            bool ljung) {
   PortmanteauTest t;
   t.name = ljung ? "Ljung-Box" : "Box-Pierce";
   t.lags = lags;
   t.fitted = fitted;
   t.alpha = alpha;
+  t.autocorrelations = rho;
   const double nd = static_cast<double>(n);
   double q = 0.0;
   for (std::size_t k = 1; k <= lags; ++k) {
-    double ck = 0.0;
-    for (std::size_t i = k; i < n; ++i) ck += (x[i] - m) * (x[i - k] - m);
-    const double rho = ck / c0;  // as R's acf: biased, about the mean
-    t.autocorrelations.push_back(rho);
-    q += ljung ? rho * rho / (nd - static_cast<double>(k)) : rho * rho;
+    const double r = rho[k - 1];
+    q += ljung ? r * r / (nd - static_cast<double>(k)) : r * r;
   }
   t.statistic = ljung ? nd * (nd + 2.0) * q : nd * q;
   t.dof = static_cast<double>(lags - fitted);
@@ -438,13 +467,28 @@ PortmanteauTest portmanteau(std::span<const double> x, std::size_t lags, std::si
   t.pass = t.statistic <= t.critical_value;
   return t;
 }
+
+void check_portmanteau(std::size_t n, std::size_t lags, std::size_t fitted, const char* name) {
+  if (lags <= fitted)
+    throw std::invalid_argument(fmt::format("{} test: {} lags leave no degrees of freedom after {} fitted parameters",
+                                            name, lags, fitted));
+  if (n <= lags + 1) throw std::invalid_argument(fmt::format("{} test: {} samples for {} lags", name, n, lags));
+}
 }  // namespace
 
 PortmanteauTest ljung_box_test(std::span<const double> x, std::size_t lags, std::size_t fitted, double alpha) {
-  return portmanteau(x, lags, fitted, alpha, true);
+  check_portmanteau(x.size(), lags, fitted, "Ljung-Box");
+  return portmanteau(autocorrelations(x, lags), x.size(), lags, fitted, alpha, true);
 }
 PortmanteauTest box_pierce_test(std::span<const double> x, std::size_t lags, std::size_t fitted, double alpha) {
-  return portmanteau(x, lags, fitted, alpha, false);
+  check_portmanteau(x.size(), lags, fitted, "Box-Pierce");
+  return portmanteau(autocorrelations(x, lags), x.size(), lags, fitted, alpha, false);
+}
+std::pair<PortmanteauTest, PortmanteauTest> portmanteau_tests(std::span<const double> x, std::size_t lags, std::size_t fitted,
+                                                              double alpha) {
+  check_portmanteau(x.size(), lags, fitted, "Ljung-Box");
+  const auto rho = autocorrelations(x, lags);
+  return {portmanteau(rho, x.size(), lags, fitted, alpha, true), portmanteau(rho, x.size(), lags, fitted, alpha, false)};
 }
 
 }  // namespace rig::analysis

@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace rig::analysis {
@@ -161,5 +162,8 @@ struct PortmanteauTest {
 // Throws std::invalid_argument when lags <= fitted or n <= lags + 1.
 PortmanteauTest ljung_box_test(std::span<const double> x, std::size_t lags, std::size_t fitted, double alpha = 0.05);
 PortmanteauTest box_pierce_test(std::span<const double> x, std::size_t lags, std::size_t fitted, double alpha = 0.05);
+// Both from one set of autocorrelations: {Ljung-Box, Box-Pierce}.
+std::pair<PortmanteauTest, PortmanteauTest> portmanteau_tests(std::span<const double> x, std::size_t lags, std::size_t fitted,
+                                                              double alpha = 0.05);
 
 }  // namespace rig::analysis

@@ -341,8 +341,9 @@ int run(const Opts& o) {
       row.fit = together.empty() ? fit_arma(pre.residual, orders[i]) : together[i];
       const std::size_t fitted = static_cast<std::size_t>(orders[i].p + orders[i].q);
       if (o.lb_lags > fitted && row.fit->residuals.size() > o.lb_lags + 1) {
-        row.ljung_box = ljung_box_test(row.fit->residuals, o.lb_lags, fitted, o.alpha);
-        row.box_pierce = box_pierce_test(row.fit->residuals, o.lb_lags, fitted, o.alpha);
+        auto [lb, bp] = portmanteau_tests(row.fit->residuals, o.lb_lags, fitted, o.alpha);
+        row.ljung_box = std::move(lb);
+        row.box_pierce = std::move(bp);
       }
       row.fit->residuals = {};  // not needed past here
       fits.push_back(*row.fit);

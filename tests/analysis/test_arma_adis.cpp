@@ -2,13 +2,16 @@
 // (mean removed, deg/s) the ARMA(2,1) result is at least the best that R's arima and statsmodels
 // reach from several starts (within 0.01), converged by its own criterion, with standard errors;
 // every order is at least its nested models; the gyro_y optimum sits on the near-cancellation
-// ridge and says so. Reference figures: tests/analysis/oracles/adis_arma_R.txt (script
+// ridge and says so (there R and statsmodels stop short: from ridge starts R's optim fails
+// with "non-finite value supplied by optim" and statsmodels reports no convergence; R's
+// evaluator at the rig's point gives the rig's figure, -408597.741). Reference figures: tests/analysis/oracles/adis_arma_R.txt (script
 // adis_arma_R.R) and adis_arma_statsmodels.txt (adis_arma_statsmodels.py). Skips without the
 // record (../shared/data, CC BY-NC-SA: never copied into the repository).
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -36,17 +39,19 @@ std::vector<double> axis(const std::string& column) {
 struct Reference {
   const char* column;
   double r_best;             // best R arima(method = "ML") loglik over its starts
-  double statsmodels_best;   // best statsmodels ARIMA(2,0,1) loglik over its starts
+  double statsmodels_best;   // best statsmodels ARIMA(2,0,1) loglik over its starts (NaN: not run)
   bool ridge;                // the optimum is on the near-cancellation ridge
+  double r_se[3];            // R's standard errors at its optimum (adis_arma_se_R.txt; NaN: not run)
 };
 
 // From adis_arma_R.txt / adis_arma_statsmodels.txt (R 4.2.2, statsmodels 0.13.5). On gyro_y
 // neither reaches the ridge (R: "non-finite value supplied by optim" from ridge starts); R's
 // evaluator at the rig's gyro_y point gives -408597.741, the rig's own figure.
+constexpr double kNotRun = std::numeric_limits<double>::quiet_NaN();
 const Reference kReferences[] = {
-    {"gyro_x_dps", -354921.089, -354921.133, false},
-    {"gyro_y_dps", -409723.865, -409723.865, true},
-    {"gyro_z_dps", -468311.146, -468311.146, false},
+    {"gyro_x_dps", -354921.089, -354921.133, false, {0.0329, 0.00591, 0.0329}},
+    {"gyro_y_dps", -409723.865, kNotRun, true, {kNotRun, kNotRun, kNotRun}},
+    {"gyro_z_dps", -468311.146, kNotRun, false, {0.00164, 0.000928, 0.00165}},
 };
 
 }  // namespace
@@ -72,12 +77,18 @@ TEST_P(AdisArma, AtLeastTheOraclesAndEveryNestedModel) {
   EXPECT_GE(f.loglik, arma11.loglik);
   // The oracles' best, within 0.01.
   EXPECT_GE(f.loglik, ref.r_best - 0.01) << ref.column;
-  EXPECT_GE(f.loglik, ref.statsmodels_best - 0.01) << ref.column;
+  if (!std::isnan(ref.statsmodels_best)) EXPECT_GE(f.loglik, ref.statsmodels_best - 0.01) << ref.column;
   EXPECT_TRUE(f.converged) << ref.column << " decrement " << f.newton_decrement;
   EXPECT_LT(f.newton_decrement, 1e-6);
   ASSERT_EQ(f.ar_se.size(), 2u);
   for (double se : f.ar_se) EXPECT_TRUE(std::isfinite(se) && se > 0.0) << ref.column;
   EXPECT_TRUE(std::isfinite(f.ma_se[0]) && f.ma_se[0] > 0.0) << ref.column;
+  // Standard errors from the exact Hessian agree with R's (its optim Hessian) where R got there.
+  for (int i = 0; i < 3; ++i) {
+    if (std::isnan(ref.r_se[i])) continue;
+    const double se = i < 2 ? f.ar_se[static_cast<std::size_t>(i)] : f.ma_se[0];
+    EXPECT_NEAR(se, ref.r_se[i], 0.05 * ref.r_se[i]) << ref.column << " coefficient " << i;
+  }
   EXPECT_EQ(f.ridge, ref.ridge) << ref.column;
   if (ref.ridge) {
     // A wandering bias on top of AR(1): the statement says which simpler model it resembles.

@@ -1,0 +1,66 @@
+#include "rig/analysis/autocovariance.hpp"
+
+#include <algorithm>
+#include <memory>
+#include <mutex>
+#include <new>
+
+#include <fftw3.h>
+
+namespace rig::analysis {
+namespace {
+
+// FFTW's planner is not thread-safe (fftw_execute is): plans are made and destroyed under a lock
+// (runs may fit models on several threads).
+std::mutex& planner_mutex() {
+  static std::mutex m;
+  return m;
+}
+
+struct FftwFree {
+  void operator()(void* p) const { fftw_free(p); }
+};
+
+}  // namespace
+
+std::vector<double> sample_autocovariances(std::span<const double> x, std::size_t max_lag, double centre) {
+  const std::size_t n = x.size();
+  if (n == 0) return {};
+  max_lag = std::min(max_lag, n - 1);
+  // Zero padding to >= n + max_lag makes the circular correlation linear for lags <= max_lag;
+  // sizes 2^a 3^b keep FFTW on its fast codelets.
+  std::size_t nfft = 1;
+  while (nfft < n + max_lag) nfft <<= 1;
+  if (nfft / 4 * 3 >= n + max_lag) nfft = nfft / 4 * 3;
+  const std::size_t nc = nfft / 2 + 1;
+  std::unique_ptr<double, FftwFree> buf(static_cast<double*>(fftw_malloc(sizeof(double) * nfft)));
+  std::unique_ptr<fftw_complex, FftwFree> spec(static_cast<fftw_complex*>(fftw_malloc(sizeof(fftw_complex) * nc)));
+  if (!buf || !spec) throw std::bad_alloc();
+  fftw_plan fwd, inv;
+  {
+    std::lock_guard<std::mutex> lock(planner_mutex());
+    fwd = fftw_plan_dft_r2c_1d(static_cast<int>(nfft), buf.get(), spec.get(), FFTW_ESTIMATE);
+    inv = fftw_plan_dft_c2r_1d(static_cast<int>(nfft), spec.get(), buf.get(), FFTW_ESTIMATE);
+  }
+  double* b = buf.get();
+  for (std::size_t i = 0; i < n; ++i) b[i] = x[i] - centre;
+  std::fill(b + n, b + nfft, 0.0);
+  fftw_execute(fwd);
+  fftw_complex* s = spec.get();
+  for (std::size_t k = 0; k < nc; ++k) {
+    s[k][0] = s[k][0] * s[k][0] + s[k][1] * s[k][1];
+    s[k][1] = 0.0;
+  }
+  fftw_execute(inv);  // unnormalised: nfft times the correlation
+  std::vector<double> c(max_lag + 1);
+  const double scale = 1.0 / (static_cast<double>(nfft) * static_cast<double>(n));
+  for (std::size_t h = 0; h <= max_lag; ++h) c[h] = b[h] * scale;
+  {
+    std::lock_guard<std::mutex> lock(planner_mutex());
+    fftw_destroy_plan(fwd);
+    fftw_destroy_plan(inv);
+  }
+  return c;
+}
+
+}  // namespace rig::analysis
