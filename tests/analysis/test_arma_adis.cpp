@@ -77,7 +77,9 @@ TEST_P(AdisArma, AtLeastTheOraclesAndEveryNestedModel) {
   EXPECT_GE(f.loglik, arma11.loglik);
   // The oracles' best, within 0.01.
   EXPECT_GE(f.loglik, ref.r_best - 0.01) << ref.column;
-  if (!std::isnan(ref.statsmodels_best)) EXPECT_GE(f.loglik, ref.statsmodels_best - 0.01) << ref.column;
+  if (!std::isnan(ref.statsmodels_best)) {
+    EXPECT_GE(f.loglik, ref.statsmodels_best - 0.01) << ref.column;
+  }
   EXPECT_TRUE(f.converged) << ref.column << " decrement " << f.newton_decrement;
   EXPECT_LT(f.newton_decrement, 1e-6);
   ASSERT_EQ(f.ar_se.size(), 2u);
