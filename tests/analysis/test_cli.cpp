@@ -124,3 +124,46 @@ TEST_F(Cli, BadInputExitsTwoWithAMessage) {
   EXPECT_EQ(run_rig("synth --samples 10 --model " + path("nope.toml") + " --out " + path("o.csv")).exit_code, 2);
   EXPECT_EQ(run_rig("synth --out " + path("o.csv")).exit_code, 2);  // --samples missing
 }
+
+// The README's commands on the real record run as written (issue #11 item 5), and without
+// --rate the message names the flag to add.
+TEST_F(Cli, ReadmeCommandsOnTheAdisRecordRunAsWritten) {
+  const std::string rec = std::string(RIG_SHARED_DIR) + "/data/adis16405-static-100hz.csv";
+  if (!fs::exists(rec)) GTEST_SKIP() << "real record not present (" << rec << "): skipped";
+  const auto no_rate = run_rig("analyze " + rec, path("err.txt"));
+  EXPECT_EQ(no_rate.exit_code, 2);
+  EXPECT_NE(slurp(path("err.txt")).find("add --rate HZ"), std::string::npos) << slurp(path("err.txt"));
+
+  const auto r = run_rig("analyze " + rec + " --rate 100 --column gyro_y_dps --json");
+  ASSERT_EQ(r.exit_code, 0);
+  const json doc = json::parse(r.out);
+  EXPECT_EQ(doc["record"]["samples"], 1000000);
+  EXPECT_EQ(doc["record"]["column"], "gyro_y_dps");
+  const auto& q = doc["checks_raw"]["quantization"];
+  EXPECT_TRUE(q["quantized"].get<bool>());
+  EXPECT_NEAR(q["lsb"].get<double>(), 0.05, 1e-12);
+  ASSERT_TRUE(doc["checks_raw"]["chi_square"]["quantization_levels"].is_object());
+  bool saw_arma21 = false;
+  for (const auto& m : doc["models"]) {
+    EXPECT_TRUE(m["converged"].get<bool>()) << m["name"];
+    ASSERT_TRUE(m["ljung_box"].is_object()) << m["name"];
+    EXPECT_EQ(m["ljung_box"]["dof"].get<double>(), 20.0 - m["p"].get<double>() - m["q"].get<double>());
+    if (m["name"] == "ARMA(2,1)") {
+      saw_arma21 = true;
+      EXPECT_TRUE(m["ridge"].is_string());  // gyro_y sits on the near-cancellation ridge
+    }
+  }
+  EXPECT_TRUE(saw_arma21);
+  EXPECT_NEAR(doc["table1"]["paper"]["ratio"].get<double>(), 37.73, 0.01);
+
+  const auto a = run_rig("allan " + rec + " --rate 100 --json");
+  ASSERT_EQ(a.exit_code, 0);
+  const json al = json::parse(a.out);
+  const auto& b = al["terms"]["bias_instability_minimum_adev"];
+  ASSERT_TRUE(b.is_object());
+  EXPECT_NEAR(b["value"].get<double>(), 0.00706, 0.00001);  // the first flat minimum, 81.92 s
+  EXPECT_NEAR(b["edf"].get<double>(), 148.9, 0.1);           // flicker FM EDF there
+  EXPECT_LT(b["lo"].get<double>(), b["value"].get<double>());
+  EXPECT_GT(b["hi"].get<double>(), b["value"].get<double>());
+  EXPECT_TRUE(al["terms"]["bias_instability_global"].is_object());
+}
