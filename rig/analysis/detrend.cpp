@@ -17,7 +17,7 @@ struct ScaledFit {
   std::vector<double> residual;
 };
 
-ScaledFit fit_scaled(std::span<const double> x, std::span<const double> time_s, int degree) {
+ScaledFit fit_scaled(std::span<const double> x, std::span<const double> time_s, int degree, bool keep_residual = true) {
   if (degree < 0 || degree > kMaxTrendDegree)
     throw std::invalid_argument(fmt::format("trend degree {} outside 0..{}", degree, kMaxTrendDegree));
   if (time_s.size() != x.size()) throw std::invalid_argument("trend fit: time and values differ in length");
@@ -28,23 +28,56 @@ ScaledFit fit_scaled(std::span<const double> x, std::span<const double> time_s, 
   const double half = (time_s.back() - t0) / 2.0;  // c' = half as well: the midpoint from t0
   if (!(half > 0.0)) throw std::invalid_argument("trend fit: time does not advance");
   const int cols = degree + 1;
-  Eigen::MatrixXd design(n, cols);
-  Eigen::VectorXd y(n);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const double u = ((time_s[static_cast<std::size_t>(i)] - t0) - half) / half;  // in [-1, 1]
-    double p = 1.0;
-    for (int j = 0; j < cols; ++j) {
-      design(i, j) = p;
-      p *= u;
+  // Normal equations in u in [-1, 1]: the Gram matrix of 1, u, u^2 there has a condition number
+  // below 20, so accumulating sum u^(j+k) and sum u^j x in long double loses nothing a QR of the
+  // n x 3 design would keep, at one pass over the data instead of a Householder sweep per column.
+  long double su[5] = {}, sy[3] = {};
+  auto u_of = [&](std::size_t i) { return ((time_s[i] - t0) - half) / half; };
+  // Sums in double over blocks of 1024, block sums in long double.
+  for (std::size_t start = 0; start < x.size(); start += 1024) {
+    const std::size_t end = std::min(x.size(), start + 1024);
+    double bu[5] = {}, by[3] = {};
+    for (std::size_t i = start; i < end; ++i) {
+      const double u = u_of(i), u2 = u * u;
+      const double xi = x[i];
+      bu[0] += 1.0;
+      bu[1] += u;
+      bu[2] += u2;
+      bu[3] += u2 * u;
+      bu[4] += u2 * u2;
+      by[0] += xi;
+      by[1] += u * xi;
+      by[2] += u2 * xi;
     }
-    y(i) = x[static_cast<std::size_t>(i)];
+    for (int k = 0; k < 5; ++k) su[k] += bu[k];
+    for (int k = 0; k < 3; ++k) sy[k] += by[k];
   }
-  const Eigen::VectorXd b = design.colPivHouseholderQr().solve(y);
-  const Eigen::VectorXd r = y - design * b;
+  Eigen::MatrixXd gram(cols, cols);
+  Eigen::VectorXd rhs(cols);
+  for (int j = 0; j < cols; ++j) {
+    rhs(j) = static_cast<double>(sy[j]);
+    for (int k = 0; k < cols; ++k) gram(j, k) = static_cast<double>(su[j + k]);
+  }
+  const Eigen::VectorXd b = gram.ldlt().solve(rhs);
+  std::vector<double> residual(keep_residual ? x.size() : 0);
+  long double rss = 0.0L;
+  for (std::size_t start = 0; start < x.size(); start += 1024) {
+    const std::size_t end = std::min(x.size(), start + 1024);
+    double block = 0.0;
+    for (std::size_t i = start; i < end; ++i) {
+      const double u = u_of(i);
+      double fitted = 0.0;
+      for (int j = cols - 1; j >= 0; --j) fitted = fitted * u + b(j);
+      const double r = x[i] - fitted;
+      if (keep_residual) residual[i] = r;
+      block += r * r;
+    }
+    rss += block;
+  }
   ScaledFit out;
-  out.residual.assign(r.data(), r.data() + r.size());
+  out.residual = std::move(residual);
   out.fit.degree = degree;
-  out.fit.rss = r.squaredNorm();
+  out.fit.rss = static_cast<double>(rss);
   // b0 + b1 u + b2 u^2 with u = (t - h) / h, t from the first sample: expand in powers of t.
   const double h = half;
   const double b0 = b(0), b1 = cols > 1 ? b(1) : 0.0, b2 = cols > 2 ? b(2) : 0.0;
@@ -75,7 +108,8 @@ DetrendResult detrend(std::span<const double> x, std::span<const double> time_s,
   }
   trend.method = fmt::format("sequential F-test, alpha = {}", options.alpha);
   std::vector<ScaledFit> fits;
-  for (int d = 0; d <= kMaxTrendDegree; ++d) fits.push_back(fit_scaled(x, time_s, d));
+  // RSS of every degree first (no residual arrays); the chosen degree's residual at the end.
+  for (int d = 0; d <= kMaxTrendDegree; ++d) fits.push_back(fit_scaled(x, time_s, d, false));
   for (const auto& f : fits) trend.rss.push_back(f.fit.rss);
   const double n = static_cast<double>(x.size());
   int chosen = 0;
@@ -102,7 +136,7 @@ DetrendResult detrend(std::span<const double> x, std::span<const double> time_s,
   }
   trend.degree = chosen;
   trend.coefficients = fits[static_cast<std::size_t>(chosen)].fit.coefficients;
-  result.residual = std::move(fits[static_cast<std::size_t>(chosen)].residual);
+  result.residual = fit_scaled(x, time_s, chosen).residual;
   return result;
 }
 

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <complex>
 #include <limits>
 #include <stdexcept>
@@ -66,10 +67,29 @@ double integrated_autocorrelation_time(std::span<const double> x) {
   // Geyer (1992) initial positive sequence: Gamma_m = rho_2m + rho_2m+1 while Gamma_m > 0. It
   // stops within a few lags on drift records: the lags are computed in growing batches (FFT,
   // zero padded), the whole record only when the sequence runs that long.
+  // The first lags directly (Eigen dot products: on drift records the sequence stops within a
+  // few lags), then FFT batches.
+  {
+    Eigen::ArrayXd d(static_cast<Eigen::Index>(n));
+    for (std::size_t i = 0; i < n; ++i) d(static_cast<Eigen::Index>(i)) = x[i] - m;
+    const double c0 = d.square().sum() / static_cast<double>(n);
+    if (!(c0 > 0.0)) throw std::invalid_argument("autocorrelation time of a constant series");
+    double tau = -1.0;
+    const std::size_t direct = std::min<std::size_t>(n - 1, 64);
+    auto c = [&](std::size_t k) {
+      const auto len = static_cast<Eigen::Index>(n - k);
+      return k == 0 ? c0 : (d.tail(len) * d.head(len)).sum() / static_cast<double>(n);
+    };
+    for (std::size_t m2 = 0; m2 + 1 <= direct; m2 += 2) {
+      const double gamma = (c(m2) + c(m2 + 1)) / c0;
+      if (!(gamma > 0.0)) return std::max(tau, 1.0 / static_cast<double>(n));
+      tau += 2.0 * gamma;
+    }
+    if (direct >= n - 1) return std::max(tau, 1.0 / static_cast<double>(n));
+  }
   for (std::size_t lags = std::min<std::size_t>(n - 1, 1024);; lags = std::min(n - 1, lags * 16)) {
     const std::vector<double> acov = sample_autocovariances(x, lags, m);
     const double c0 = acov[0];
-    if (!(c0 > 0.0)) throw std::invalid_argument("autocorrelation time of a constant series");
     double tau = -1.0;
     bool stopped = false;
     for (std::size_t m2 = 0; m2 + 1 <= lags; m2 += 2) {
@@ -295,23 +315,39 @@ ChiSquareTest chi_square_impl(std::span<const double> x, std::size_t bins, BinRu
       observed[static_cast<std::size_t>(std::clamp(k, 0LL, last))] += 1.0;
     }
   } else {
-    // Cell i holds edges[i] <= v < edges[i+1]: the number of inner edges <= v, by a branchless
-    // binary search over the inner edges padded with +inf to a power of two (a sample costs a
-    // few ns instead of a mispredicted branch per level).
-    std::size_t len = 1;
-    while (len < edges.size() - 2) len <<= 1;
-    std::vector<double> inner(edges.begin() + 1, edges.end() - 1);
-    inner.resize(std::max<std::size_t>(len, 1), kInf);
-    const double* base0 = inner.data();
-    for (double v : x) {
-      const double* b = base0;
-      for (std::size_t n2 = inner.size(); n2 > 1;) {
-        const std::size_t half = n2 / 2;
-        b += b[half - 1] <= v ? half : 0;
-        n2 -= half;
-      }
-      observed[static_cast<std::size_t>(b - base0) + (b[0] <= v ? 1 : 0)] += 1.0;
+    // Cell i holds edges[i] <= v < edges[i+1]: the number of inner edges <= v. A table over a
+    // uniform grid of [min, max] gives it for every grid cell that no edge crosses (nearly all),
+    // so a sample costs a multiply and a lookup; four sets of counters so runs of samples in one
+    // cell do not wait on each other's increments.
+    const std::vector<double> inner(edges.begin() + 1, edges.end() - 1);
+    const std::size_t m = inner.size(), cells = observed.size();
+    auto count_le = [&](double v) {
+      std::uint32_t c = 0;
+      for (std::size_t j = 0; j < m; ++j) c += inner[j] <= v ? 1u : 0u;
+      return c;
+    };
+    const auto [mn_it, mx_it] = std::minmax_element(x.begin(), x.end());
+    const double lo = *mn_it, span = *mx_it - *mn_it;
+    constexpr std::size_t kGrid = 4096;
+    const double scale = span > 0.0 ? static_cast<double>(kGrid) / span : 0.0;
+    // A grid cell is "exact" when no edge lies within it widened by a margin far above the
+    // rounding of (v - lo) * scale: every sample mapped there has that count.
+    const double step = scale > 0.0 ? 1.0 / scale : 1.0, margin = 1e-6 * step;
+    std::vector<std::uint32_t> at_lo(kGrid), exact(kGrid);
+    for (std::size_t g = 0; g < kGrid; ++g) {
+      const double a = lo + static_cast<double>(g) * step;
+      at_lo[g] = count_le(a - margin);
+      exact[g] = at_lo[g] == count_le(a + step + margin) ? 1u : 0u;
     }
+    std::vector<std::uint32_t> counts(4 * cells, 0);
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      const double v = x[i];
+      const auto g = std::min(kGrid - 1, static_cast<std::size_t>((v - lo) * scale));
+      const std::uint32_t c = exact[g] ? at_lo[g] : count_le(v);
+      ++counts[(i & 3) * cells + c];
+    }
+    for (std::size_t c = 0; c < cells; ++c)
+      observed[c] = static_cast<double>(counts[c]) + counts[cells + c] + counts[2 * cells + c] + counts[3 * cells + c];
   }
   std::vector<double> expected(observed.size());
   for (std::size_t i = 0; i < observed.size(); ++i)

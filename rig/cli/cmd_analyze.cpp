@@ -3,6 +3,8 @@
 // a model set with a Table-1-style comparison, model selection, and optionally the chosen model
 // as a TOML file. Text on stdout, or one JSON document with --json (fields: docs/analysis.md).
 #include <algorithm>
+#include <chrono>
+#include <cstdlib>
 #include <cctype>
 #include <cmath>
 #include <memory>
@@ -313,16 +315,28 @@ int run(const Opts& o) {
   ropt.column = o.column;
   ropt.rate_hz = o.rate_hz;
   ropt.min_samples = std::max<std::size_t>({100, 5 * o.bins, 2 * o.intervals});
+  const bool trace = std::getenv("RIG_ANALYZE_TRACE") != nullptr;
+  auto t_last = std::chrono::steady_clock::now();
+  auto lap = [&](const char* what) {
+    if (!trace) return;
+    const auto now = std::chrono::steady_clock::now();
+    fmt::print(stderr, "analyze: {:<14} {:7.1f} ms\n", what, std::chrono::duration<double, std::milli>(now - t_last).count());
+    t_last = now;
+  };
   const Record rec = read_record(o.file, ropt);
+  lap("read");
 
   const Checks raw = run_checks(rec.values, o, "recorded");
+  lap("checks raw");
   DetrendResult pre;
   try {
     pre = rec.time_s ? detrend(rec.values, *rec.time_s, dopt) : detrend(rec.values, rec.rate_hz, dopt);
   } catch (const std::invalid_argument& e) {
     throw rig::InputError(o.file, fmt::format("pre-processing: {}", e.what()));
   }
+  lap("detrend");
   const Checks after = run_checks(pre.residual, o, "pre-processed");
+  lap("checks after");
 
   std::vector<ModelRow> rows;
   std::vector<ArmaFit> fits;
@@ -338,7 +352,7 @@ int run(const Opts& o) {
   for (std::size_t i = 0; i < orders.size(); ++i) {
     ModelRow row{orders[i], std::nullopt, {}, std::nullopt, std::nullopt};
     try {
-      row.fit = together.empty() ? fit_arma(pre.residual, orders[i]) : together[i];
+      row.fit = together.empty() ? fit_arma(pre.residual, orders[i]) : std::move(together[i]);
       const std::size_t fitted = static_cast<std::size_t>(orders[i].p + orders[i].q);
       if (o.lb_lags > fitted && row.fit->residuals.size() > o.lb_lags + 1) {
         auto [lb, bp] = portmanteau_tests(row.fit->residuals, o.lb_lags, fitted, o.alpha);
@@ -353,6 +367,7 @@ int run(const Opts& o) {
     }
     rows.push_back(std::move(row));
   }
+  lap("models");
   std::optional<ModelSelection> sel;
   if (!fits.empty()) sel = select_model(fits, o.select);
 
