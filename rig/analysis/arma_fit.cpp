@@ -115,19 +115,23 @@ inline __attribute__((always_inline)) void exact_lanes(const double* y, std::siz
       const Lanes gain = i + 1 < R ? phi[i] + pc[i + 1] * inv_f : phi[i];
       a[i] = i + 1 < R ? phi[i] * a0 + a[i + 1] + gain * v : phi[i] * a0 + gain * v;
     }
+    // Convergence is checked every 16th step only (the check costs as much as the update).
+    const bool check = (t & 15) == 15;
     LaneMask moving = {};
     // In place, ascending: entry (i, j) reads (i+1, j+1), not yet overwritten.
     for (int i = 0; i < R; ++i) {
       for (int j = 0; j < R; ++j) {
         const Lanes mij = (i + 1 < R && j + 1 < R) ? p[i + 1][j + 1] - pc[i + 1] * pc[j + 1] * inv_f : Lanes{};
         const Lanes pn = mij + rr[i] * rr[j];
-        const Lanes d = pn - p[i][j];
-        moving |= (d * d > 1e-28 * pn * pn);  // |change| > 1e-14 |new|, squared: no abs needed
+        if (check) {
+          const Lanes d = pn - p[i][j];
+          moving |= (d * d > 1e-28 * pn * pn);  // |change| > 1e-14 |new|, squared: no abs needed
+        }
         p[i][j] = pn;
       }
     }
-    bool any = false;
-    for (int l = 0; l < kLanes; ++l) any = any || moving[l] != 0;
+    bool any = !check;
+    for (int l = 0; l < kLanes && !any; ++l) any = moving[l] != 0;
     if (!any) {
       ++t;
       steady = true;
