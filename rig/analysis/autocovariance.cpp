@@ -5,6 +5,7 @@
 #include <mutex>
 #include <new>
 
+#include <Eigen/Core>
 #include <fftw3.h>
 
 namespace rig::analysis {
@@ -61,6 +62,31 @@ std::vector<double> sample_autocovariances(std::span<const double> x, std::size_
     fftw_destroy_plan(inv);
   }
   return c;
+}
+
+std::vector<double> sample_autocovariances_direct(std::span<const double> x, std::size_t max_lag, double centre) {
+  const std::size_t n = x.size();
+  if (n == 0) return {};
+  max_lag = std::min(max_lag, n - 1);
+  constexpr std::size_t kBlock = 2048;
+  std::vector<long double> acc(max_lag + 1, 0.0L);
+  std::vector<double> buf(kBlock + max_lag);
+  for (std::size_t b = 0; b < n; b += kBlock) {
+    const std::size_t len = std::min(kBlock, n - b), have = std::min(n - b, kBlock + max_lag);
+    for (std::size_t i = 0; i < have; ++i) buf[i] = x[b + i] - centre;
+    const Eigen::Map<const Eigen::ArrayXd> head(buf.data(), static_cast<Eigen::Index>(len));
+    for (std::size_t k = 0; k <= max_lag; ++k) {
+      // Products d[i] d[i + k] with i in this block and i + k < n.
+      const std::size_t m = std::min(len, have > k ? have - k : 0);
+      if (m == 0) break;
+      const Eigen::Map<const Eigen::ArrayXd> a(buf.data(), static_cast<Eigen::Index>(m)), c(buf.data() + k, static_cast<Eigen::Index>(m));
+      acc[k] += (a * c).sum();
+    }
+    (void)head;
+  }
+  std::vector<double> out(max_lag + 1);
+  for (std::size_t k = 0; k <= max_lag; ++k) out[k] = static_cast<double>(acc[k] / static_cast<long double>(n));
+  return out;
 }
 
 }  // namespace rig::analysis

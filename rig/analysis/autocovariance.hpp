@@ -12,4 +12,8 @@ namespace rig::analysis {
 // (1/n) estimator, linear (zero-padded, not circular) correlation. Thread-safe.
 std::vector<double> sample_autocovariances(std::span<const double> x, std::size_t max_lag, double centre = 0.0);
 
+// The same by direct sums, blocked so the record is read from memory once for all lags: cheaper
+// than the FFT for a few hundred lags or fewer.
+std::vector<double> sample_autocovariances_direct(std::span<const double> x, std::size_t max_lag, double centre = 0.0);
+
 }  // namespace rig::analysis

@@ -264,6 +264,8 @@ bool is_index_name(std::string_view name) {
 
 struct Column {
   std::vector<double> values;
+  bool increasing = true;          // strictly increasing so far
+  bool skipped = false;            // stopped parsing: neither signal nor time
   std::size_t bad_line = 0;       // first line whose field is not a number (0: none)
   std::string bad_text;
   std::size_t nonfinite_line = 0;  // first NaN/Inf
@@ -301,183 +303,244 @@ Record parse_csv_record(std::string_view text, const std::string& source, const 
   std::vector<std::size_t> row_lines;  // line number of each row, for error messages
   std::size_t first_blank_line = 0;    // a blank line seen; an error if data follows
 
+  // Which column the caller asked for and which is named time, as far as the header tells;
+  // columns that can be neither signal nor time are not parsed past the row that shows it (the
+  // whole file is read again without skipping should a skipped column turn out to be needed).
+  std::optional<std::size_t> requested;
+  std::size_t named_time = static_cast<std::size_t>(-1);
+  auto resolve_names = [&] {
+    requested.reset();
+    named_time = static_cast<std::size_t>(-1);
+    if (options.column) {
+      const std::string& c = *options.column;
+      if (all_digits(c)) {
+        const std::size_t idx = std::stoul(c);
+        if (idx < ncols) requested = idx;
+      } else {
+        for (std::size_t i = 0; i < header.size() && !requested; ++i)
+          if (header[i] == c) requested = i;
+        for (std::size_t i = 0; i < header.size() && !requested; ++i)
+          if (lower(header[i]) == lower(c)) requested = i;
+      }
+    }
+    for (std::size_t i = 0; i < header.size() && ncols > 1; ++i)
+      if (is_time_name_with_unit(header[i])) {
+        named_time = i;
+        break;
+      }
+    if (header.empty() && ncols == 2) named_time = 0;  // the two-unnamed-columns rule
+  };
+  auto parse_rows = [&](bool allow_skip) {
+    have_layout = false;
+    ncols = 0;
+    header_line = 0;
+    header.clear();
+    cols.clear();
+    row_lines.clear();
+    first_blank_line = 0;
   std::size_t line_no = 1, pos = 0, spanned = 1;
-  std::string_view raw;
-  bool open_quote = false;
-  for (; next_record(text, pos, raw, spanned, open_quote); line_no += spanned) {
-    const std::string_view line = trim(raw);
-    if (line.empty()) {
-      if (first_blank_line == 0) first_blank_line = line_no;
+    std::string_view raw;
+    bool open_quote = false;
+    for (; next_record(text, pos, raw, spanned, open_quote); line_no += spanned) {
+      const std::string_view line = trim(raw);
+      if (line.empty()) {
+        if (first_blank_line == 0) first_blank_line = line_no;
+        continue;
+      }
+      if (line.front() == '#') continue;
+      if (open_quote) throw InputError(source, line_no, "", "a quoted field is not closed before the end of the file");
+      if (first_blank_line != 0)
+        throw InputError(source, first_blank_line, "", "blank line inside the data (blank lines are allowed only at the end)");
+      if (!have_layout) delim = detect_delimiter_outside_quotes(line);
+      split(line, delim, fields, storage);
+      if (!have_layout) {
+        have_layout = true;
+        ncols = fields.size();
+        cols.assign(ncols, Column{});
+        resolve_names();
+        bool numeric = true;
+        double dummy = 0.0;
+        for (auto f : fields) numeric = numeric && parse_number(f, dummy);
+        if (!numeric) {
+          for (auto f : fields) header.emplace_back(unquote(f));
+          header_line = line_no;
+          resolve_names();
+          continue;
+        }
+        header_line = line_no;
+      }
+      if (fields.size() != ncols)
+        throw InputError(source, line_no, "", fmt::format("expected {} fields separated by {}, found {}", ncols, delimiter_name(delim), fields.size()));
+      // The first column that is numeric and no longer increasing: the default value column
+      // (a column still increasing may yet be the time).
+      std::size_t candidate = ncols;
+      if (allow_skip && !requested)
+        for (std::size_t c = 0; c < ncols && candidate == ncols; ++c)
+          if (!cols[c].bad_line && !cols[c].increasing && c != named_time) candidate = c;
+      for (std::size_t c = 0; c < ncols; ++c) {
+        Column& col = cols[c];
+        if (col.bad_line || col.skipped) continue;  // not numeric, or not needed: stop parsing it
+        if (allow_skip && !col.increasing && c != named_time && c != requested.value_or(ncols) &&
+            (requested || c != candidate)) {
+          // Neither the signal nor the time: the rest of the column is never looked at.
+          col.skipped = true;
+          col.values.clear();
+          col.values.shrink_to_fit();
+          continue;
+        }
+        double v = 0.0;
+        if (!parse_number(fields[c], v)) {
+          col.bad_line = line_no;
+          col.bad_text = std::string(fields[c]);
+          continue;
+        }
+        if (!std::isfinite(v) && col.nonfinite_line == 0) {
+          col.nonfinite_line = line_no;
+          col.nonfinite_text = std::string(fields[c]);
+        }
+        if (!col.values.empty() && !(v > col.values.back())) col.increasing = false;
+        col.values.push_back(v);
+      }
+      row_lines.push_back(line_no);
+    }
+  };
+  for (bool allow_skip = true;; allow_skip = false) {
+    parse_rows(allow_skip);
+    if (row_lines.empty()) {
+      if (!have_layout) throw InputError(source, "empty file");
+      throw InputError(source, "no data rows");
+    }
+
+    auto field_name = [&](std::size_t col) {
+      return header.empty() ? fmt::format("column {}", col) : fmt::format("column {} '{}'", col, header[col]);
+    };
+    auto require_numeric = [&](std::size_t c) {
+      const Column& col = cols[c];
+      if (col.bad_line && (col.nonfinite_line == 0 || col.bad_line < col.nonfinite_line))
+        throw InputError(source, col.bad_line, field_name(c), fmt::format("not a number: '{}'", col.bad_text));
+      if (col.nonfinite_line)
+        throw InputError(source, col.nonfinite_line, field_name(c), fmt::format("NaN or Inf not allowed: '{}'", col.nonfinite_text));
+    };
+
+    // The value column the user asked for, if any.
+    constexpr std::size_t kNone = static_cast<std::size_t>(-1);
+    std::optional<std::size_t> value_col;
+    std::size_t time_col = kNone;
+    if (options.column) {
+      const std::string& c = *options.column;
+      if (all_digits(c)) {
+        const std::size_t idx = std::stoul(c);
+        if (idx >= ncols)
+          throw InputError(source, header_line, "column", fmt::format("column index {} out of range: the file has {} columns", idx, ncols));
+        value_col = idx;
+      } else {
+        if (header.empty())
+          throw InputError(source, header_line, "column", fmt::format("column '{}' asked by name but the file has no header", c));
+        for (std::size_t i = 0; i < ncols && !value_col; ++i)
+          if (header[i] == c) value_col = i;
+        for (std::size_t i = 0; i < ncols && !value_col; ++i)
+          if (lower(header[i]) == lower(c)) value_col = i;
+        if (!value_col) {
+          std::string names;
+          for (const auto& h : header) names += (names.empty() ? "" : ", ") + h;
+          throw InputError(source, header_line, "column", fmt::format("no column named '{}' (columns: {})", c, names));
+        }
+      }
+    }
+
+    // The time column: by name; else, without a header, column 0 of two; else the first column
+    // that increases strictly at a regular step (not one named like an index).
+    if (ncols > 1) {
+      if (!header.empty()) {
+        for (std::size_t i = 0; i < ncols && time_col == kNone; ++i)
+          if (is_time_name_with_unit(header[i])) {
+            time_col = i;
+            rec.time_rule = "name";
+          }
+      } else if (ncols == 2) {
+        time_col = 0;
+        rec.time_rule = "first of two unnamed columns";
+      }
+      if (time_col != kNone && value_col && time_col == *value_col) {
+        if (header.empty()) time_col = kNone;  // two unnamed columns, the user picked column 0 as values
+        else throw InputError(source, header_line, "column", fmt::format("column '{}' is the time column", *options.column));
+      }
+      if (time_col == kNone) {
+        for (std::size_t i = 0; i < ncols && time_col == kNone; ++i) {
+          if ((value_col && i == *value_col) || cols[i].bad_line || cols[i].nonfinite_line) continue;
+          if (!header.empty() && is_index_name(header[i])) continue;
+          const auto& v = cols[i].values;
+          if (v.size() < 3) continue;
+          bool increasing = true;
+          for (std::size_t k = 1; k < v.size() && increasing; ++k) increasing = v[k] > v[k - 1];
+          if (!increasing) continue;
+          std::vector<double> dt(v.size() - 1);
+          for (std::size_t k = 0; k + 1 < v.size(); ++k) dt[k] = v[k + 1] - v[k];
+          const double dm = median(dt);
+          const bool regular = std::all_of(dt.begin(), dt.end(), [&](double d) { return std::fabs(d - dm) <= options.max_dt_deviation * dm; });
+          // An explicit rate it disagrees with means this column is something else (a counter).
+          const bool agrees = !options.rate_hz || std::fabs(*options.rate_hz - 1.0 / dm) <= 0.01 / dm;
+          if (regular && agrees) {
+            time_col = i;
+            rec.time_rule = "strictly increasing at a regular step";
+          }
+        }
+      }
+    }
+    // Default value column: the first numeric column that is not time (else the first non-time
+    // one, whose error then says what is wrong with it).
+    for (std::size_t i = 0; i < ncols && !value_col; ++i)
+      if (i != time_col && cols[i].bad_line == 0) value_col = i;
+    if (!value_col) value_col = time_col == 0 ? 1 : 0;
+    rec.column = header.empty() ? fmt::format("#{}", *value_col) : header[*value_col];
+    if ((time_col != kNone && cols[time_col].skipped) || cols[*value_col].skipped) {
+      // A column skipped as neither signal nor time is needed after all (the candidate ahead of
+      // it turned out not numeric further down): read the whole file again without skipping.
       continue;
     }
-    if (line.front() == '#') continue;
-    if (open_quote) throw InputError(source, line_no, "", "a quoted field is not closed before the end of the file");
-    if (first_blank_line != 0)
-      throw InputError(source, first_blank_line, "", "blank line inside the data (blank lines are allowed only at the end)");
-    if (!have_layout) delim = detect_delimiter_outside_quotes(line);
-    split(line, delim, fields, storage);
-    if (!have_layout) {
-      have_layout = true;
-      ncols = fields.size();
-      cols.resize(ncols);
-      bool numeric = true;
-      double dummy = 0.0;
-      for (auto f : fields) numeric = numeric && parse_number(f, dummy);
-      if (!numeric) {
-        for (auto f : fields) header.emplace_back(unquote(f));
-        header_line = line_no;
-        continue;
-      }
-      header_line = line_no;
-    }
-    if (fields.size() != ncols)
-      throw InputError(source, line_no, "", fmt::format("expected {} fields separated by {}, found {}", ncols, delimiter_name(delim), fields.size()));
-    for (std::size_t c = 0; c < ncols; ++c) {
-      Column& col = cols[c];
-      if (col.bad_line) continue;  // this column is not numeric: no need to go on parsing it
-      double v = 0.0;
-      if (!parse_number(fields[c], v)) {
-        col.bad_line = line_no;
-        col.bad_text = std::string(fields[c]);
-        continue;
-      }
-      if (!std::isfinite(v) && col.nonfinite_line == 0) {
-        col.nonfinite_line = line_no;
-        col.nonfinite_text = std::string(fields[c]);
-      }
-      col.values.push_back(v);
-    }
-    row_lines.push_back(line_no);
-  }
-  if (row_lines.empty()) {
-    if (!have_layout) throw InputError(source, "empty file");
-    throw InputError(source, "no data rows");
-  }
+    if (time_col != kNone) require_numeric(time_col);
+    require_numeric(*value_col);
+    rec.values = std::move(cols[*value_col].values);
+    if (rec.values.size() < options.min_samples)
+      throw InputError(source, fmt::format("too few samples: {}, need at least {}", rec.values.size(), options.min_samples));
 
-  auto field_name = [&](std::size_t col) {
-    return header.empty() ? fmt::format("column {}", col) : fmt::format("column {} '{}'", col, header[col]);
-  };
-  auto require_numeric = [&](std::size_t c) {
-    const Column& col = cols[c];
-    if (col.bad_line && (col.nonfinite_line == 0 || col.bad_line < col.nonfinite_line))
-      throw InputError(source, col.bad_line, field_name(c), fmt::format("not a number: '{}'", col.bad_text));
-    if (col.nonfinite_line)
-      throw InputError(source, col.nonfinite_line, field_name(c), fmt::format("NaN or Inf not allowed: '{}'", col.nonfinite_text));
-  };
-
-  // The value column the user asked for, if any.
-  constexpr std::size_t kNone = static_cast<std::size_t>(-1);
-  std::optional<std::size_t> value_col;
-  std::size_t time_col = kNone;
-  if (options.column) {
-    const std::string& c = *options.column;
-    if (all_digits(c)) {
-      const std::size_t idx = std::stoul(c);
-      if (idx >= ncols)
-        throw InputError(source, header_line, "column", fmt::format("column index {} out of range: the file has {} columns", idx, ncols));
-      value_col = idx;
+    if (time_col != kNone) {
+      const std::size_t tc = time_col;
+      std::vector<double>& times = cols[tc].values;
+      rec.time_column = header.empty() ? fmt::format("#{}", tc) : header[tc];
+      for (std::size_t i = 1; i < times.size(); ++i)
+        if (!(times[i] > times[i - 1]))
+          throw InputError(source, row_lines[i], field_name(tc),
+                           fmt::format("time must increase strictly: {} after {}", times[i], times[i - 1]));
+      if (times.size() < 2) throw InputError(source, "a time column needs at least 2 rows to give a sample rate");
+      std::vector<double> dt(times.size() - 1);
+      for (std::size_t i = 0; i + 1 < times.size(); ++i) dt[i] = times[i + 1] - times[i];
+      const double dt_median = median(dt);
+      for (std::size_t i = 0; i < dt.size(); ++i)
+        if (std::fabs(dt[i] - dt_median) > options.max_dt_deviation * dt_median)
+          throw InputError(source, row_lines[i + 1], field_name(tc),
+                           fmt::format("irregular sampling: step {} s against a median step of {} s "
+                                       "(tolerance {} %)", dt[i], dt_median, options.max_dt_deviation * 100.0));
+      // Rounded to 12 significant digits: the decimal time column cannot resolve more, and
+      // 1 / 0.01 computed from printed times should read 100 Hz, not 100.0000000000199.
+      const double rate_from_time = std::stod(fmt::format("{:.12g}", 1.0 / dt_median));
+      if (options.rate_hz && std::fabs(*options.rate_hz - rate_from_time) > 0.01 * rate_from_time)
+        throw InputError(source, std::nullopt, "rate_hz",
+                         fmt::format("given rate {} Hz disagrees with the time column's {} Hz", *options.rate_hz, rate_from_time));
+      rec.rate_hz = options.rate_hz.value_or(rate_from_time);
+      rec.time_s = std::move(times);
+    } else if (options.rate_hz) {
+      rec.rate_hz = *options.rate_hz;
     } else {
-      if (header.empty())
-        throw InputError(source, header_line, "column", fmt::format("column '{}' asked by name but the file has no header", c));
-      for (std::size_t i = 0; i < ncols && !value_col; ++i)
-        if (header[i] == c) value_col = i;
-      for (std::size_t i = 0; i < ncols && !value_col; ++i)
-        if (lower(header[i]) == lower(c)) value_col = i;
-      if (!value_col) {
-        std::string names;
-        for (const auto& h : header) names += (names.empty() ? "" : ", ") + h;
-        throw InputError(source, header_line, "column", fmt::format("no column named '{}' (columns: {})", c, names));
-      }
+      std::string names;
+      for (const auto& h : header) names += (names.empty() ? "" : ", ") + h;
+      throw InputError(source, fmt::format(
+          "no sample rate: the file has no time column ({}no column named time/t/timestamp and none increasing at a regular "
+          "step); add --rate HZ, the sample rate in Hz{}",
+          names.empty() ? "" : "columns " + names + "; ", ncols > 1 ? ", and --column NAME to pick the signal" : ""));
     }
+    return rec;
   }
-
-  // The time column: by name; else, without a header, column 0 of two; else the first column
-  // that increases strictly at a regular step (not one named like an index).
-  if (ncols > 1) {
-    if (!header.empty()) {
-      for (std::size_t i = 0; i < ncols && time_col == kNone; ++i)
-        if (is_time_name_with_unit(header[i])) {
-          time_col = i;
-          rec.time_rule = "name";
-        }
-    } else if (ncols == 2) {
-      time_col = 0;
-      rec.time_rule = "first of two unnamed columns";
-    }
-    if (time_col != kNone && value_col && time_col == *value_col) {
-      if (header.empty()) time_col = kNone;  // two unnamed columns, the user picked column 0 as values
-      else throw InputError(source, header_line, "column", fmt::format("column '{}' is the time column", *options.column));
-    }
-    if (time_col == kNone) {
-      for (std::size_t i = 0; i < ncols && time_col == kNone; ++i) {
-        if ((value_col && i == *value_col) || cols[i].bad_line || cols[i].nonfinite_line) continue;
-        if (!header.empty() && is_index_name(header[i])) continue;
-        const auto& v = cols[i].values;
-        if (v.size() < 3) continue;
-        bool increasing = true;
-        for (std::size_t k = 1; k < v.size() && increasing; ++k) increasing = v[k] > v[k - 1];
-        if (!increasing) continue;
-        std::vector<double> dt(v.size() - 1);
-        for (std::size_t k = 0; k + 1 < v.size(); ++k) dt[k] = v[k + 1] - v[k];
-        const double dm = median(dt);
-        const bool regular = std::all_of(dt.begin(), dt.end(), [&](double d) { return std::fabs(d - dm) <= options.max_dt_deviation * dm; });
-        // An explicit rate it disagrees with means this column is something else (a counter).
-        const bool agrees = !options.rate_hz || std::fabs(*options.rate_hz - 1.0 / dm) <= 0.01 / dm;
-        if (regular && agrees) {
-          time_col = i;
-          rec.time_rule = "strictly increasing at a regular step";
-        }
-      }
-    }
-  }
-  // Default value column: the first numeric column that is not time (else the first non-time
-  // one, whose error then says what is wrong with it).
-  for (std::size_t i = 0; i < ncols && !value_col; ++i)
-    if (i != time_col && cols[i].bad_line == 0) value_col = i;
-  if (!value_col) value_col = time_col == 0 ? 1 : 0;
-  rec.column = header.empty() ? fmt::format("#{}", *value_col) : header[*value_col];
-  if (time_col != kNone) require_numeric(time_col);
-  require_numeric(*value_col);
-  rec.values = std::move(cols[*value_col].values);
-  if (rec.values.size() < options.min_samples)
-    throw InputError(source, fmt::format("too few samples: {}, need at least {}", rec.values.size(), options.min_samples));
-
-  if (time_col != kNone) {
-    const std::size_t tc = time_col;
-    std::vector<double>& times = cols[tc].values;
-    rec.time_column = header.empty() ? fmt::format("#{}", tc) : header[tc];
-    for (std::size_t i = 1; i < times.size(); ++i)
-      if (!(times[i] > times[i - 1]))
-        throw InputError(source, row_lines[i], field_name(tc),
-                         fmt::format("time must increase strictly: {} after {}", times[i], times[i - 1]));
-    if (times.size() < 2) throw InputError(source, "a time column needs at least 2 rows to give a sample rate");
-    std::vector<double> dt(times.size() - 1);
-    for (std::size_t i = 0; i + 1 < times.size(); ++i) dt[i] = times[i + 1] - times[i];
-    const double dt_median = median(dt);
-    for (std::size_t i = 0; i < dt.size(); ++i)
-      if (std::fabs(dt[i] - dt_median) > options.max_dt_deviation * dt_median)
-        throw InputError(source, row_lines[i + 1], field_name(tc),
-                         fmt::format("irregular sampling: step {} s against a median step of {} s "
-                                     "(tolerance {} %)", dt[i], dt_median, options.max_dt_deviation * 100.0));
-    // Rounded to 12 significant digits: the decimal time column cannot resolve more, and
-    // 1 / 0.01 computed from printed times should read 100 Hz, not 100.0000000000199.
-    const double rate_from_time = std::stod(fmt::format("{:.12g}", 1.0 / dt_median));
-    if (options.rate_hz && std::fabs(*options.rate_hz - rate_from_time) > 0.01 * rate_from_time)
-      throw InputError(source, std::nullopt, "rate_hz",
-                       fmt::format("given rate {} Hz disagrees with the time column's {} Hz", *options.rate_hz, rate_from_time));
-    rec.rate_hz = options.rate_hz.value_or(rate_from_time);
-    rec.time_s = std::move(times);
-  } else if (options.rate_hz) {
-    rec.rate_hz = *options.rate_hz;
-  } else {
-    std::string names;
-    for (const auto& h : header) names += (names.empty() ? "" : ", ") + h;
-    throw InputError(source, fmt::format(
-        "no sample rate: the file has no time column ({}no column named time/t/timestamp and none increasing at a regular "
-        "step); add --rate HZ, the sample rate in Hz{}",
-        names.empty() ? "" : "columns " + names + "; ", ncols > 1 ? ", and --column NAME to pick the signal" : ""));
-  }
-  return rec;
 }
 
 Record read_record(const std::string& path, const ReadOptions& options) {

@@ -67,21 +67,16 @@ double integrated_autocorrelation_time(std::span<const double> x) {
   // Geyer (1992) initial positive sequence: Gamma_m = rho_2m + rho_2m+1 while Gamma_m > 0. It
   // stops within a few lags on drift records: the lags are computed in growing batches (FFT,
   // zero padded), the whole record only when the sequence runs that long.
-  // The first lags directly (Eigen dot products: on drift records the sequence stops within a
-  // few lags), then FFT batches.
+  // The first 128 lags by blocked direct sums (on drift records the sequence stops within a
+  // few dozen lags: the ADIS16405 gyro_x at lag 68), then FFT batches.
   {
-    Eigen::ArrayXd d(static_cast<Eigen::Index>(n));
-    for (std::size_t i = 0; i < n; ++i) d(static_cast<Eigen::Index>(i)) = x[i] - m;
-    const double c0 = d.square().sum() / static_cast<double>(n);
+    const std::size_t direct = std::min<std::size_t>(n - 1, 128);
+    const std::vector<double> acov = sample_autocovariances_direct(x, direct, m);
+    const double c0 = acov[0];
     if (!(c0 > 0.0)) throw std::invalid_argument("autocorrelation time of a constant series");
     double tau = -1.0;
-    const std::size_t direct = std::min<std::size_t>(n - 1, 64);
-    auto c = [&](std::size_t k) {
-      const auto len = static_cast<Eigen::Index>(n - k);
-      return k == 0 ? c0 : (d.tail(len) * d.head(len)).sum() / static_cast<double>(n);
-    };
     for (std::size_t m2 = 0; m2 + 1 <= direct; m2 += 2) {
-      const double gamma = (c(m2) + c(m2 + 1)) / c0;
+      const double gamma = (acov[m2] + acov[m2 + 1]) / c0;
       if (!(gamma > 0.0)) return std::max(tau, 1.0 / static_cast<double>(n));
       tau += 2.0 * gamma;
     }
@@ -467,17 +462,10 @@ Quantization detect_quantization(std::span<const double> x, std::size_t max_leve
 namespace {
 // rho_1..rho_lags about the mean, biased (as R's acf); Eigen's vectorised dot products.
 std::vector<double> autocorrelations(std::span<const double> x, std::size_t lags) {
-  const std::size_t n = x.size();
-  const double m = mean(x);
-  Eigen::ArrayXd d(static_cast<Eigen::Index>(n));
-  for (std::size_t i = 0; i < n; ++i) d(static_cast<Eigen::Index>(i)) = x[i] - m;
-  const double c0 = d.square().sum();
-  if (!(c0 > 0.0)) throw std::invalid_argument("portmanteau test of a constant series");
+  const std::vector<double> c = sample_autocovariances_direct(x, lags, mean(x));
+  if (!(c[0] > 0.0)) throw std::invalid_argument("portmanteau test of a constant series");
   std::vector<double> rho;
-  for (std::size_t k = 1; k <= lags; ++k) {
-    const auto len = static_cast<Eigen::Index>(n - k);
-    rho.push_back((d.tail(len) * d.head(len)).sum() / c0);
-  }
+  for (std::size_t k = 1; k <= lags; ++k) rho.push_back(c[k] / c[0]);
   return rho;
 }
 

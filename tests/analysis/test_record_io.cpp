@@ -282,3 +282,15 @@ TEST_F(RecordIo, NoTimeColumnSaysWhichFlagToAdd) {
   expect_error(path, {}, {path, "no sample rate", "no time column", "columns gyro_x_dps, gyro_y_dps", "add --rate HZ",
                           "--column NAME"});
 }
+
+TEST_F(RecordIo, ColumnsNotNeededAreSkippedButReadAgainWhenTheyAre) {
+  // Column a looks like the signal until a text field at the last row; b, skipped meanwhile as
+  // neither signal nor time, is then the first numeric column: the file is read again.
+  const auto r = read_record(write("late.csv", "a,b\n1,9\n0,8\n2,7\nx,6\n"), at_rate(10));
+  EXPECT_EQ(r.column, "b");
+  EXPECT_EQ(r.values, (std::vector<double>{9, 8, 7, 6}));
+  // Asked for by name, a later column is read whatever the ones before it do.
+  ReadOptions o = at_rate(10);
+  o.column = "c";
+  EXPECT_EQ(read_record(write("c.csv", "a,b,c\n1,9,4\n0,8,5\n2,7,3\n"), o).values, (std::vector<double>{4, 5, 3}));
+}
