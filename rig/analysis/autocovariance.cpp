@@ -64,10 +64,12 @@ std::vector<double> sample_autocovariances(std::span<const double> x, std::size_
   return c;
 }
 
-std::vector<double> sample_autocovariances_direct(std::span<const double> x, std::size_t max_lag, double centre) {
+std::vector<double> sample_autocovariances_direct(std::span<const double> x, std::size_t max_lag, double centre,
+                                                  std::size_t first_lag) {
   const std::size_t n = x.size();
   if (n == 0) return {};
   max_lag = std::min(max_lag, n - 1);
+  if (first_lag > max_lag) return {};
   constexpr std::size_t kBlock = 2048;
   std::vector<long double> acc(max_lag + 1, 0.0L);
   std::vector<double> buf(kBlock + max_lag);
@@ -75,7 +77,7 @@ std::vector<double> sample_autocovariances_direct(std::span<const double> x, std
     const std::size_t len = std::min(kBlock, n - b), have = std::min(n - b, kBlock + max_lag);
     for (std::size_t i = 0; i < have; ++i) buf[i] = x[b + i] - centre;
     const Eigen::Map<const Eigen::ArrayXd> head(buf.data(), static_cast<Eigen::Index>(len));
-    for (std::size_t k = 0; k <= max_lag; ++k) {
+    for (std::size_t k = first_lag; k <= max_lag; ++k) {
       // Products d[i] d[i + k] with i in this block and i + k < n.
       const std::size_t m = std::min(len, have > k ? have - k : 0);
       if (m == 0) break;
@@ -84,8 +86,8 @@ std::vector<double> sample_autocovariances_direct(std::span<const double> x, std
     }
     (void)head;
   }
-  std::vector<double> out(max_lag + 1);
-  for (std::size_t k = 0; k <= max_lag; ++k) out[k] = static_cast<double>(acc[k] / static_cast<long double>(n));
+  std::vector<double> out;
+  for (std::size_t k = first_lag; k <= max_lag; ++k) out.push_back(static_cast<double>(acc[k] / static_cast<long double>(n)));
   return out;
 }
 

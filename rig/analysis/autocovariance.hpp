@@ -14,6 +14,8 @@ std::vector<double> sample_autocovariances(std::span<const double> x, std::size_
 
 // The same by direct sums, blocked so the record is read from memory once for all lags: cheaper
 // than the FFT for a few hundred lags or fewer.
-std::vector<double> sample_autocovariances_direct(std::span<const double> x, std::size_t max_lag, double centre = 0.0);
+// Returns lags first_lag..max_lag (so max_lag - first_lag + 1 values).
+std::vector<double> sample_autocovariances_direct(std::span<const double> x, std::size_t max_lag, double centre = 0.0,
+                                                  std::size_t first_lag = 0);
 
 }  // namespace rig::analysis

@@ -67,20 +67,25 @@ double integrated_autocorrelation_time(std::span<const double> x) {
   // Geyer (1992) initial positive sequence: Gamma_m = rho_2m + rho_2m+1 while Gamma_m > 0. It
   // stops within a few lags on drift records: the lags are computed in growing batches (FFT,
   // zero padded), the whole record only when the sequence runs that long.
-  // The first 128 lags by blocked direct sums (on drift records the sequence stops within a
-  // few dozen lags: the ADIS16405 gyro_x at lag 68), then FFT batches.
+  // The first lags by blocked direct sums, 24 more at a time up to 120 (on drift records the
+  // sequence stops within a few dozen lags: the ADIS16405 gyro_x at lag 68), then FFT batches.
   {
-    const std::size_t direct = std::min<std::size_t>(n - 1, 128);
-    const std::vector<double> acov = sample_autocovariances_direct(x, direct, m);
-    const double c0 = acov[0];
-    if (!(c0 > 0.0)) throw std::invalid_argument("autocorrelation time of a constant series");
+    const std::size_t direct_max = std::min<std::size_t>(n - 1, 120);
+    std::vector<double> acov;
     double tau = -1.0;
-    for (std::size_t m2 = 0; m2 + 1 <= direct; m2 += 2) {
-      const double gamma = (acov[m2] + acov[m2 + 1]) / c0;
-      if (!(gamma > 0.0)) return std::max(tau, 1.0 / static_cast<double>(n));
-      tau += 2.0 * gamma;
+    std::size_t m2 = 0;
+    for (std::size_t upto = std::min<std::size_t>(direct_max, 24);; upto = std::min(direct_max, upto + 24)) {
+      const std::vector<double> more = sample_autocovariances_direct(x, upto, m, acov.size());
+      acov.insert(acov.end(), more.begin(), more.end());
+      if (!(acov[0] > 0.0)) throw std::invalid_argument("autocorrelation time of a constant series");
+      for (; m2 + 1 <= upto; m2 += 2) {
+        const double gamma = (acov[m2] + acov[m2 + 1]) / acov[0];
+        if (!(gamma > 0.0)) return std::max(tau, 1.0 / static_cast<double>(n));
+        tau += 2.0 * gamma;
+      }
+      if (upto >= direct_max) break;
     }
-    if (direct >= n - 1) return std::max(tau, 1.0 / static_cast<double>(n));
+    if (direct_max >= n - 1) return std::max(tau, 1.0 / static_cast<double>(n));
   }
   for (std::size_t lags = std::min<std::size_t>(n - 1, 1024);; lags = std::min(n - 1, lags * 16)) {
     const std::vector<double> acov = sample_autocovariances(x, lags, m);
@@ -305,8 +310,9 @@ ChiSquareTest chi_square_impl(std::span<const double> x, std::size_t bins, BinRu
     // The cell is the level index itself.
     const double k_lo = std::round((*std::min_element(x.begin(), x.end()) - q->offset) / q->lsb);
     const auto last = static_cast<long long>(observed.size()) - 1;
+    const double inv_lsb = 1.0 / q->lsb;  // samples sit within 1e-6 lsb of a level: no rounding doubt
     for (double v : x) {
-      const auto k = static_cast<long long>(std::round((v - q->offset) / q->lsb) - k_lo);
+      const auto k = static_cast<long long>(std::round((v - q->offset) * inv_lsb) - k_lo);
       observed[static_cast<std::size_t>(std::clamp(k, 0LL, last))] += 1.0;
     }
   } else {
