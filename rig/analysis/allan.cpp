@@ -293,7 +293,9 @@ NoiseTerms read_noise_terms(const AllanCurve& curve) {
 
   // A minimum at either end of the curve is no flat region: the curve is still falling (record
   // too short) or rises from the start.
-  if (imin > 0 && imin + 1 < pts.size()) {
+  // ... and only where the curve rises after it: the smallest of the points with >= 2 edf may be
+  // the last of them on a curve still falling (then there is no floor yet).
+  if (imin > 0 && imin + 1 < pts.size() && pts[imin].adev <= pts[imin + 1].adev) {
     out.bias_instability_global.found = true;
     out.bias_instability_global.point = imin;
     out.bias_instability_global.slope = slope[imin];

@@ -101,7 +101,8 @@ AllanCurve allan_deviation(std::span<const float> y, double rate_hz, std::span<c
 //   bias_instability: the FIRST flat minimum: the first interior local minimum of the curve
 //        (points with at least 2 edf), B = adev / sqrt(2 ln 2 / pi) = adev / 0.664. Units: input
 //        units. `minimum` is the ADEV there (what a datasheet's "in-run bias stability" quotes).
-//   bias_instability_global: the same at the smallest ADEV of the curve (points with >= 2 edf);
+//   bias_instability_global: the same at the smallest ADEV of the curve (points with >= 2 edf),
+//        when interior and the next point is not lower (a curve still falling has no floor);
 //        often the same point; on a record of a few hours a later dip rests on few degrees of
 //        freedom.
 //   rrw: slope +1/2 line through the point whose slope is closest to +1/2 (within 0.25), right of
