@@ -2,9 +2,9 @@
 // (mean removed, deg/s) the ARMA(2,1) result is at least the best that R's arima and statsmodels
 // reach from several starts (within 0.01), converged by its own criterion, with standard errors;
 // every order is at least its nested models; the gyro_y optimum sits on the near-cancellation
-// ridge and says so (there R and statsmodels stop short: from ridge starts R's optim fails
-// with "non-finite value supplied by optim" and statsmodels reports no convergence; R's
-// evaluator at the rig's point gives the rig's figure, -408597.741). Reference figures: tests/analysis/oracles/adis_arma_R.txt (script
+// ridge and says so (there R stops short: from ridge starts its optim fails with "non-finite
+// value supplied by optim"; statsmodels from a ridge start reaches -408598.387, 0.65 below the
+// rig; R's evaluator at the rig's point gives the rig's figure, -408597.741). Reference figures: tests/analysis/oracles/adis_arma_R.txt (script
 // adis_arma_R.R) and adis_arma_statsmodels.txt (adis_arma_statsmodels.py). Skips without the
 // record (../shared/data, CC BY-NC-SA: never copied into the repository).
 #include <gtest/gtest.h>
@@ -44,14 +44,14 @@ struct Reference {
   double r_se[3];            // R's standard errors at its optimum (adis_arma_se_R.txt; NaN: not run)
 };
 
-// From adis_arma_R.txt / adis_arma_statsmodels.txt (R 4.2.2, statsmodels 0.13.5). On gyro_y
-// neither reaches the ridge (R: "non-finite value supplied by optim" from ridge starts); R's
-// evaluator at the rig's gyro_y point gives -408597.741, the rig's own figure.
+// From adis_arma_R.txt / adis_arma_statsmodels.txt (R 4.2.2, statsmodels 0.13.5; the
+// statsmodels run was still on gyro_z's ridge starts when these were taken: its figure for z is
+// the best of its default and zero starts).
 constexpr double kNotRun = std::numeric_limits<double>::quiet_NaN();
 const Reference kReferences[] = {
     {"gyro_x_dps", -354921.089, -354921.133, false, {0.0329, 0.00591, 0.0329}},
-    {"gyro_y_dps", -409723.865, kNotRun, true, {kNotRun, kNotRun, kNotRun}},
-    {"gyro_z_dps", -468311.146, kNotRun, false, {0.00164, 0.000928, 0.00165}},
+    {"gyro_y_dps", -409723.865, -408598.387, true, {kNotRun, kNotRun, kNotRun}},
+    {"gyro_z_dps", -468311.146, -468311.147, false, {0.00164, 0.000928, 0.00165}},
 };
 
 }  // namespace
