@@ -260,11 +260,13 @@ class ExactBatch {
 // an evaluation costs O(lags) instead of O(n), so the whole record steers the global search.
 class Whittle {
  public:
-  Whittle(std::span<const double> y, std::size_t max_lag) : n_(static_cast<double>(y.size())) {
+  // At least min_lag lags, and as many more as the FFT length (a power of two >= n + min_lag)
+  // resolves without wrap-around, up to max_lag.
+  Whittle(std::span<const double> y, std::size_t min_lag, std::size_t max_lag) : n_(static_cast<double>(y.size())) {
     const std::size_t n = y.size();
-    max_lag = std::min(max_lag, n - 1);
-    (void)n;
-    c_ = sample_autocovariances(y, max_lag);
+    std::size_t nfft = 1;
+    while (nfft < n + min_lag) nfft <<= 1;
+    c_ = sample_autocovariances(y, std::min({max_lag, nfft - n, n - 1}));
   }
 
   double operator()(std::span<const double> ar, std::span<const double> ma) {
@@ -724,7 +726,7 @@ struct Context {
   int evaluations = 0;
 
   Context(std::span<const double> xs, std::vector<double> ys, double s, const FitOptions& o)
-      : x(xs), y(std::move(ys)), scale(s), whittle(y, 65536), options(o) {}
+      : x(xs), y(std::move(ys)), scale(s), whittle(y, 16384, 65536), options(o) {}
 };
 
 // Prefix used only to compute moment starts (Hannan-Rissanen's long AR): a start is a point to

@@ -28,11 +28,10 @@ std::vector<double> sample_autocovariances(std::span<const double> x, std::size_
   const std::size_t n = x.size();
   if (n == 0) return {};
   max_lag = std::min(max_lag, n - 1);
-  // Zero padding to >= n + max_lag makes the circular correlation linear for lags <= max_lag;
-  // sizes 2^a 3^b keep FFTW on its fast codelets.
+  // Zero padding to a power of two >= n + max_lag makes the circular correlation linear for
+  // lags <= max_lag.
   std::size_t nfft = 1;
   while (nfft < n + max_lag) nfft <<= 1;
-  if (nfft / 4 * 3 >= n + max_lag) nfft = nfft / 4 * 3;
   const std::size_t nc = nfft / 2 + 1;
   std::unique_ptr<double, FftwFree> buf(static_cast<double*>(fftw_malloc(sizeof(double) * nfft)));
   std::unique_ptr<fftw_complex, FftwFree> spec(static_cast<fftw_complex*>(fftw_malloc(sizeof(fftw_complex) * nc)));
