@@ -6,9 +6,11 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <set>
 #include <numbers>
 #include <stdexcept>
 #include <utility>
+#include <chrono>
 #include <cstdlib>
 
 #include <Eigen/Dense>
@@ -722,6 +724,8 @@ struct Context {
   Whittle whittle;
   const FitOptions& options;
   std::map<OrderKey, ArmaFit> fits;  // exact fits on the caller's scale, by order
+  std::set<OrderKey> finished;        // fits with verdict, standard errors and residuals
+  std::map<OrderKey, double> f_standardised;  // -loglik of the standardised series at each fit
   std::map<OrderKey, Beta> whittle_optima;
   int evaluations = 0;
 
@@ -780,21 +784,44 @@ std::vector<Start> make_starts(Context& ctx, int p, int q) {
 
 ArmaFit finish(Context& ctx, int p, int q, const Beta& beta, const Verdict& v, const std::string& start, int iterations);
 
-ArmaFit fit_order(Context& ctx, int p, int q) {
+// `full`: the fit is returned to the caller (verdict, standard errors, residuals); otherwise it
+// is a nested model, needed only for its optimum (a start and a lower bound), and stops there.
+ArmaFit fit_order(Context& ctx, int p, int q, bool full = true) {
   const OrderKey key{p, q};
-  if (auto it = ctx.fits.find(key); it != ctx.fits.end()) return it->second;
+  const FitOptions& opt = ctx.options;
+  if (auto it = ctx.fits.find(key); it != ctx.fits.end()) {
+    if (!full || ctx.finished.count(key)) return it->second;
+    // A nested fit now asked for itself: the verdict and the report from its optimum.
+    ExactBatch exact(ctx.y, p, q);
+    const Verdict v = verdict(exact, p, to_beta(it->second.ar, it->second.ma), ctx.f_standardised[key],
+                              std::min(10, opt.max_iterations), opt.tolerance);
+    ctx.evaluations += exact.evaluations();
+    ArmaFit fit = finish(ctx, p, q, v.beta, v, it->second.start, it->second.iterations + v.iterations);
+    ctx.fits[key] = fit;
+    ctx.finished.insert(key);
+    return fit;
+  }
   // Nested orders first (p-1, q) and (p, q-1): their optima are starts and lower bounds.
   if (p + q > 1) {
-    if (p > 0 && p - 1 + q >= 1) fit_order(ctx, p - 1, q);
-    if (q > 0 && p + q - 1 >= 1) fit_order(ctx, p, q - 1);
+    if (p > 0 && p - 1 + q >= 1) fit_order(ctx, p - 1, q, false);
+    if (q > 0 && p + q - 1 >= 1) fit_order(ctx, p, q - 1, false);
   }
-  const FitOptions& opt = ctx.options;
   ExactBatch exact(ctx.y, p, q);
 
   // Global phase on the whole record: the Whittle likelihood profiled over phi (solved exactly
   // for each theta), searched over theta on a grid of the MA partial autocorrelations, then
   // refined by Nelder-Mead from every grid local minimum and from every start's theta.
+  const bool trace = std::getenv("RIG_ARMA_TRACE") != nullptr;
+  auto t_mark = std::chrono::steady_clock::now();
+  std::string laps;
+  auto lap = [&](const char* what) {
+    if (!trace) return;
+    const auto now = std::chrono::steady_clock::now();
+    laps += fmt::format(" {} {:.1f}", what, std::chrono::duration<double, std::milli>(now - t_mark).count());
+    t_mark = now;
+  };
   const auto starts = make_starts(ctx, p, q);
+  lap("starts");
   struct Candidate {
     Beta beta;
     double fw;
@@ -859,6 +886,7 @@ ArmaFit fit_order(Context& ctx, int p, int q) {
   std::sort(candidates.begin(), candidates.end(), [](const Candidate& a, const Candidate& b) { return a.fw < b.fw; });
   ctx.whittle_optima[key] = candidates.front().beta;
 
+  lap("whittle");
   // Exact phase: every distinct basin within a margin far above the Whittle approximation's
   // error is polished on the exact likelihood; none is dropped on a prefix.
   std::vector<Candidate> distinct;
@@ -885,8 +913,9 @@ ArmaFit fit_order(Context& ctx, int p, int q) {
   // on some records it is the optimum, so it is always tried on the exact likelihood: a grid of
   // (r_a, r_m) in one pass, then Newton on the exact Hessian from the best.
   const int passes_polish = exact.passes();
+  lap("polish");
   if (p > 0 && q > 0) {
-    const ArmaFit& lower = p - 1 + q - 1 > 0 ? fit_order(ctx, p - 1, q - 1) : ArmaFit{};
+    const ArmaFit& lower = p - 1 + q - 1 > 0 ? fit_order(ctx, p - 1, q - 1, false) : ArmaFit{};
     const std::vector<double> ar0 = lower.ar;
     std::vector<double> neg_ma0;
     for (double v : lower.ma) neg_ma0.push_back(-v);
@@ -956,6 +985,23 @@ ArmaFit fit_order(Context& ctx, int p, int q) {
   }
   if (!std::isfinite(best.f)) throw std::runtime_error(fmt::format("fit_arma: no start gave a finite likelihood for ({}, {})", p, q));
   const int verdict_budget = std::min(10, std::max(0, opt.max_iterations - best.iterations));
+  lap("ridge+nested");
+  ctx.f_standardised[key] = best.f;
+  if (!full) {
+    ArmaFit light;
+    light.p = p;
+    light.q = q;
+    light.n = ctx.x.size();
+    light.ar = ar_of(best.beta, p);
+    light.ma = ma_of(best.beta, p);
+    light.loglik = -best.f - static_cast<double>(ctx.x.size()) * std::log(ctx.scale);
+    light.method = "exact ML (Kalman)";
+    light.start = best.start;
+    light.iterations = best.iterations;
+    ctx.evaluations += exact.evaluations();
+    ctx.fits[key] = light;
+    return light;
+  }
   const int passes_before_verdict = exact.passes();
   const Verdict v = verdict(exact, p, best.beta, best.f, verdict_budget, opt.tolerance);
   ctx.evaluations += exact.evaluations();
@@ -963,8 +1009,12 @@ ArmaFit fit_order(Context& ctx, int p, int q) {
     fmt::print(stderr, "trace ({},{}): {} candidates, {} distinct, exact passes {} polish, {} ridge/nested (+{} verdict), whittle evals {}, best {} f {:.4f}\n", p, q,
                candidates.size(), distinct.size(), passes_polish, passes_before_verdict - passes_polish, exact.passes() - passes_before_verdict,
                ctx.whittle.evaluations(), best.start, best.f);
+  lap("verdict");
   ArmaFit fit = finish(ctx, p, q, v.beta, v, best.start, best.iterations + v.iterations);
+  lap("finish");
+  if (trace) fmt::print(stderr, "times ({},{}) ms:{}\n", p, q, laps);
   ctx.fits[key] = fit;
+  ctx.finished.insert(key);
   return fit;
 }
 
