@@ -26,8 +26,19 @@ std::string read_file_bytes(const std::string& path) {
   if (std::filesystem::is_directory(path, ec)) throw InputError(path, "is a directory, not a file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, fmt::format("cannot open: {}", std::strerror(errno)));
-  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  // One read of the whole file (an istreambuf_iterator copy goes a character at a time: ~4x
+  // slower on a 15 MB record); a file still growing is read to its end in further chunks.
+  std::string bytes;
+  const auto size = std::filesystem::file_size(path, ec);
+  if (!ec) bytes.resize(static_cast<std::size_t>(size));
+  in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  bytes.resize(static_cast<std::size_t>(in.gcount()));
   if (in.bad()) throw InputError(path, "read error");
+  if (!in.eof()) {
+    char chunk[65536];
+    while (in.read(chunk, sizeof chunk) || in.gcount() > 0) bytes.append(chunk, static_cast<std::size_t>(in.gcount()));
+    if (in.bad()) throw InputError(path, "read error");
+  }
   return bytes;
 }
 
@@ -129,8 +140,20 @@ bool next_record(std::string_view text, std::size_t& pos, std::string_view& reco
                  bool& unterminated_quote) {
   if (pos >= text.size()) return false;
   const std::size_t start = pos;
-  bool quoted = false;
   lines = 1;
+  unterminated_quote = false;
+  // Fast path, the common line: up to the next LF (memchr), no quote and no CR before it.
+  {
+    const void* nl = std::memchr(text.data() + pos, '\n', text.size() - pos);
+    const std::size_t end = nl ? static_cast<std::size_t>(static_cast<const char*>(nl) - text.data()) : text.size();
+    const std::size_t len = end - pos;
+    if (!std::memchr(text.data() + pos, '"', len) && !std::memchr(text.data() + pos, '\r', len)) {
+      record = text.substr(start, len);
+      pos = end + 1;
+      return true;
+    }
+  }
+  bool quoted = false;
   std::size_t i = pos;
   for (; i < text.size(); ++i) {
     const char c = text[i];

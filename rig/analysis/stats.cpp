@@ -268,8 +268,29 @@ ChiSquareTest chi_square_impl(std::span<const double> x, std::size_t bins, BinRu
   t.rule = rule;
   t.bins_requested = bins;
   t.alpha = alpha;
-  t.mean = mean(x);
-  t.std_dev = std::sqrt(variance(x));
+  // Mean, (n-1) variance, minimum and maximum in one pass (sums about the first sample, so a
+  // large bias costs no digits; block sums in long double).
+  double x_min = x.empty() ? 0.0 : x[0], x_max = x_min;
+  {
+    const double shift = x.empty() ? 0.0 : x[0];
+    long double s1 = 0.0L, s2 = 0.0L;
+    for (std::size_t start = 0; start < n; start += 1024) {
+      const std::size_t end = std::min(n, start + 1024);
+      double b1 = 0.0, b2 = 0.0;
+      for (std::size_t i = start; i < end; ++i) {
+        const double d = x[i] - shift;
+        b1 += d;
+        b2 += d * d;
+        x_min = std::min(x_min, x[i]);
+        x_max = std::max(x_max, x[i]);
+      }
+      s1 += b1;
+      s2 += b2;
+    }
+    const long double nl = static_cast<long double>(n);
+    t.mean = static_cast<double>(shift + s1 / nl);
+    t.std_dev = n > 1 ? std::sqrt(static_cast<double>(std::max(0.0L, (s2 - s1 * s1 / nl) / (nl - 1.0L)))) : 0.0;
+  }
   if (!(t.std_dev > 0.0)) throw std::invalid_argument("chi-square test of a constant series");
   const double nd = static_cast<double>(n);
   const boost::math::normal fitted(t.mean, t.std_dev);
@@ -285,16 +306,14 @@ ChiSquareTest chi_square_impl(std::span<const double> x, std::size_t bins, BinRu
       edges.push_back(boost::math::quantile(fitted, static_cast<double>(i) / static_cast<double>(bins)));
     edges.push_back(kInf);
   } else if (rule == BinRule::kEqualWidth) {
-    const auto [lo_it, hi_it] = std::minmax_element(x.begin(), x.end());
-    const double lo = *lo_it, width = (*hi_it - *lo_it) / static_cast<double>(bins);
+    const double lo = x_min, width = (x_max - x_min) / static_cast<double>(bins);
     edges.push_back(-kInf);
     for (std::size_t i = 1; i < bins; ++i) edges.push_back(lo + width * static_cast<double>(i));
     edges.push_back(kInf);
   } else {
     // One cell per quantization level k: [(k - 1/2) lsb, (k + 1/2) lsb) + offset, the outer two
     // open. The edges fall midway between levels, so no level is split between two cells.
-    const auto [lo_it, hi_it] = std::minmax_element(x.begin(), x.end());
-    const double k_lo = std::round((*lo_it - q->offset) / q->lsb), k_hi = std::round((*hi_it - q->offset) / q->lsb);
+    const double k_lo = std::round((x_min - q->offset) / q->lsb), k_hi = std::round((x_max - q->offset) / q->lsb);
     edges.push_back(-kInf);
     for (double k = k_lo; k < k_hi; k += 1.0) edges.push_back((k + 0.5) * q->lsb + q->offset);
     edges.push_back(kInf);
@@ -308,7 +327,7 @@ ChiSquareTest chi_square_impl(std::span<const double> x, std::size_t bins, BinRu
   std::vector<double> observed(edges.size() - 1, 0.0);
   if (rule == BinRule::kQuantizationLevels) {
     // The cell is the level index itself.
-    const double k_lo = std::round((*std::min_element(x.begin(), x.end()) - q->offset) / q->lsb);
+    const double k_lo = std::round((x_min - q->offset) / q->lsb);
     const auto last = static_cast<long long>(observed.size()) - 1;
     const double inv_lsb = 1.0 / q->lsb;  // samples sit within 1e-6 lsb of a level: no rounding doubt
     for (double v : x) {
@@ -327,8 +346,7 @@ ChiSquareTest chi_square_impl(std::span<const double> x, std::size_t bins, BinRu
       for (std::size_t j = 0; j < m; ++j) c += inner[j] <= v ? 1u : 0u;
       return c;
     };
-    const auto [mn_it, mx_it] = std::minmax_element(x.begin(), x.end());
-    const double lo = *mn_it, span = *mx_it - *mn_it;
+    const double lo = x_min, span = x_max - x_min;
     constexpr std::size_t kGrid = 4096;
     const double scale = span > 0.0 ? static_cast<double>(kGrid) / span : 0.0;
     // A grid cell is "exact" when no edge lies within it widened by a margin far above the
@@ -447,8 +465,9 @@ Quantization detect_quantization(std::span<const double> x, std::size_t max_leve
   }
   std::vector<char> seen(static_cast<std::size_t>(k_hi - k_lo) + 1, 0);
   double worst = 0.0;
+  const double inv_step = 1.0 / step;  // the deviation check below catches any rounding doubt
   for (std::size_t i = 0; i < x.size(); ++i) {
-    const double k = std::round((x[i] - q.offset) / step);
+    const double k = std::round((x[i] - q.offset) * inv_step);
     const double off = std::fabs(x[i] - q.offset - k * step);
     worst = std::max(worst, off);
     if (off > tol) {
