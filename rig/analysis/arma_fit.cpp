@@ -889,32 +889,53 @@ ArmaFit fit_order(Context& ctx, int p, int q, bool full = true) {
   lap("whittle");
   // Exact phase: every distinct basin within a margin far above the Whittle approximation's
   // error is polished on the exact likelihood; none is dropped on a prefix.
+  // Two candidates are the same basin when the quadratic model of the better one (its Whittle
+  // Hessian) puts the other within 2 log-likelihood units: Nelder-Mead stops anywhere on a
+  // weakly identified optimum's plateau, a coefficient distance alone would call them distinct.
   std::vector<Candidate> distinct;
+  std::vector<Eigen::MatrixXd> distinct_hessian;
+  auto fw_beta = [&](const Beta& b) { return ctx.whittle.of_beta(b, p); };
   for (const auto& c : candidates) {
     if (c.fw > candidates.front().fw + 50.0) break;
-    const bool seen = std::any_of(distinct.begin(), distinct.end(), [&](const Candidate& d) {
-      double diff = 0.0;
-      for (std::size_t i = 0; i < c.beta.size(); ++i) diff = std::max(diff, std::abs(c.beta[i] - d.beta[i]));
-      return diff < 1e-3;
-    });
-    if (!seen) distinct.push_back(c);
+    bool seen = false;
+    for (std::size_t d = 0; d < distinct.size() && !seen; ++d) {
+      Eigen::VectorXd diff(static_cast<Eigen::Index>(c.beta.size()));
+      for (std::size_t i = 0; i < c.beta.size(); ++i) diff(static_cast<Eigen::Index>(i)) = c.beta[i] - distinct[d].beta[i];
+      seen = diff.cwiseAbs().maxCoeff() < 1e-3 || 0.5 * diff.dot(distinct_hessian[d] * diff) < 2.0;
+    }
+    if (seen) continue;
+    distinct.push_back(c);
+    distinct_hessian.push_back(hessian_of(fw_beta, c.beta, c.fw, hessian_step(c.beta, p)));
+    if (trace) {
+      std::string b;
+      for (double v : c.beta) b += fmt::format(" {:.5f}", v);
+      fmt::print(stderr, "candidate ({},{}) {}: fw {:.4f} beta{}\n", p, q, c.start, c.fw, b);
+    }
   }
   const int polish_budget = std::max(0, std::min(50, opt.max_iterations - 1));
   Polished best;
+  bool ridge_covered = false;  // a polished basin already lies on the near-cancellation ridge
   for (const auto& c : distinct) {
     Polished pl = polish(exact, ctx.whittle, p, c.beta, polish_budget, opt.tolerance);
     pl.start = c.start;
     pl.iterations += c.iterations;
+    if (std::isfinite(pl.f) && p > 0 && q > 0) {
+      for (const auto& za : ar_reciprocal_roots(ar_of(pl.beta, p)))
+        for (const auto& zm : ma_reciprocal_roots(ma_of(pl.beta, p)))
+          ridge_covered = ridge_covered || (std::abs(za) > 0.99 && std::abs(za - zm) < opt.cancellation_distance);
+    }
     if (pl.f < best.f) best = pl;
   }
   // The near-cancellation ridge: the (p-1, q-1) optimum times a common factor on both sides,
   // AR root r_a and MA root r_m just below 1 (a slowly wandering bias on top of the simpler
   // model). The Whittle search cannot see it (the component lives at lags beyond its reach), and
   // on some records it is the optimum, so it is always tried on the exact likelihood: a grid of
-  // (r_a, r_m) in one pass, then Newton on the exact Hessian from the best.
+  // (r_a, r_m) in one pass, refinements, then Newton on the exact Hessian from the best.
   const int passes_polish = exact.passes();
   lap("polish");
-  if (p > 0 && q > 0) {
+  // Skipped when the Whittle search found the ridge itself (its lags reached it) and that basin
+  // has been polished on the exact likelihood already.
+  if (p > 0 && q > 0 && !ridge_covered) {
     const ArmaFit& lower = p - 1 + q - 1 > 0 ? fit_order(ctx, p - 1, q - 1, false) : ArmaFit{};
     const std::vector<double> ar0 = lower.ar;
     std::vector<double> neg_ma0;

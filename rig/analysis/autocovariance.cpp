@@ -1,6 +1,7 @@
 #include "rig/analysis/autocovariance.hpp"
 
 #include <algorithm>
+#include <cstring>
 #include <memory>
 #include <mutex>
 #include <new>
@@ -63,6 +64,38 @@ std::vector<double> sample_autocovariances(std::span<const double> x, std::size_
   return c;
 }
 
+namespace {
+
+using Vec8 = double __attribute__((vector_size(64)));
+
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__SANITIZE_ADDRESS__) && !defined(__clang__)
+#define RIG_ACF_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
+#else
+#define RIG_ACF_CLONES
+#endif
+
+// sum_{i < m} d[i] d[i + k] with two 8-wide accumulators (unaligned loads by memcpy).
+RIG_ACF_CLONES double lagged_dot(const double* d, std::size_t m, std::size_t k) {
+  Vec8 s0 = {}, s1 = {};
+  std::size_t i = 0;
+  for (; i + 16 <= m; i += 16) {
+    Vec8 a0, b0, a1, b1;
+    std::memcpy(&a0, d + i, sizeof a0);
+    std::memcpy(&b0, d + i + k, sizeof b0);
+    std::memcpy(&a1, d + i + 8, sizeof a1);
+    std::memcpy(&b1, d + i + k + 8, sizeof b1);
+    s0 += a0 * b0;
+    s1 += a1 * b1;
+  }
+  const Vec8 s = s0 + s1;
+  double total = 0.0;
+  for (int l = 0; l < 8; ++l) total += s[l];
+  for (; i < m; ++i) total += d[i] * d[i + k];
+  return total;
+}
+
+}  // namespace
+
 std::vector<double> sample_autocovariances_direct(std::span<const double> x, std::size_t max_lag, double centre,
                                                   std::size_t first_lag) {
   const std::size_t n = x.size();
@@ -75,15 +108,12 @@ std::vector<double> sample_autocovariances_direct(std::span<const double> x, std
   for (std::size_t b = 0; b < n; b += kBlock) {
     const std::size_t len = std::min(kBlock, n - b), have = std::min(n - b, kBlock + max_lag);
     for (std::size_t i = 0; i < have; ++i) buf[i] = x[b + i] - centre;
-    const Eigen::Map<const Eigen::ArrayXd> head(buf.data(), static_cast<Eigen::Index>(len));
     for (std::size_t k = first_lag; k <= max_lag; ++k) {
       // Products d[i] d[i + k] with i in this block and i + k < n.
       const std::size_t m = std::min(len, have > k ? have - k : 0);
       if (m == 0) break;
-      const Eigen::Map<const Eigen::ArrayXd> a(buf.data(), static_cast<Eigen::Index>(m)), c(buf.data() + k, static_cast<Eigen::Index>(m));
-      acc[k] += (a * c).sum();
+      acc[k] += lagged_dot(buf.data(), m, k);
     }
-    (void)head;
   }
   std::vector<double> out;
   for (std::size_t k = first_lag; k <= max_lag; ++k) out.push_back(static_cast<double>(acc[k] / static_cast<long double>(n)));
