@@ -10,7 +10,6 @@ PACKAGES=(
   libsqlite3-dev sqlite3 libssl-dev zlib1g-dev
   libtomlplusplus-dev libcli11-dev nlohmann-json3-dev libfmt-dev libspdlog-dev
   libfftw3-dev
-  r-base-core python3-statsmodels python3-numpy
   clang libclang-rt-14-dev
   chromium poppler-utils
 )
