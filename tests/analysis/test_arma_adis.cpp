@@ -44,9 +44,7 @@ struct Reference {
   double r_se[3];            // R's standard errors at its optimum (adis_arma_se_R.txt; NaN: not run)
 };
 
-// From adis_arma_R.txt / adis_arma_statsmodels.txt (R 4.2.2, statsmodels 0.13.5; the
-// statsmodels run was still on gyro_z's ridge starts when these were taken: its figure for z is
-// the best of its default and zero starts).
+// From adis_arma_R.txt / adis_arma_statsmodels.txt (R 4.2.2, statsmodels 0.13.5).
 constexpr double kNotRun = std::numeric_limits<double>::quiet_NaN();
 const Reference kReferences[] = {
     {"gyro_x_dps", -354921.089, -354921.133, false, {0.0329, 0.00591, 0.0329}},
