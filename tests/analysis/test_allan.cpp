@@ -1,5 +1,6 @@
 // Allan deviation against published tables (NIST SP 1065 / Riley's test suite) and closed forms.
 #include <cmath>
+#include <array>
 #include <cstdint>
 #include <fstream>
 #include <span>
@@ -259,6 +260,31 @@ TEST(AllanReadOff, FirstFlatMinimumAndGlobalMinimumWithIntervals) {
   EXPECT_LE(t.arw.point, 4u);
 }
 
+namespace {
+// Sample autocovariances g0..g3 (about the mean, 1/n), by direct sums.
+std::array<double, 4> autocovariances_0_to_3(const std::vector<double>& y) {
+  const std::size_t n = y.size();
+  double mean = 0.0;
+  for (double s : y) mean += s;
+  mean /= static_cast<double>(n);
+  std::array<double, 4> g{};
+  for (std::size_t k = 0; k < 4; ++k) {
+    for (std::size_t i = k; i < n; ++i) g[k] += (y[i] - mean) * (y[i - k] - mean);
+    g[k] /= static_cast<double>(n);
+  }
+  return g;
+}
+// avar(1) = g0 - g1; avar(2) = (4 g0 + 2 (g1 - 2 g2 - g3)) / 8 (second differences of pair means).
+double predicted_first_octave_slope(const std::array<double, 4>& g) {
+  return 0.5 * std::log2(((4 * g[0] + 2 * (g[1] - 2 * g[2] - g[3])) / 8.0) / (g[0] - g[1]));
+}
+double measured_first_octave_slope(const std::vector<double>& y) {
+  const std::size_t f[] = {1, 2};
+  const auto c = ra::allan_deviation(y, 100.0, f);
+  return std::log2(c.points[1].adev / c.points[0].adev);
+}
+}  // namespace
+
 TEST(AllanShortTau, SlopeFollowsTheLag1AutocorrelationNotQuantization) {
   // An AR(1) rate with rho = 0.17 quantized at 0.05 (the ADIS16405's statistics). Quantizing a
   // RATE adds white rate noise (slope -1/2, not the -1 of quantized angle), so the first octave's
@@ -272,18 +298,9 @@ TEST(AllanShortTau, SlopeFollowsTheLag1AutocorrelationNotQuantization) {
     v = 0.17 * v + 0.345 * gen.normal();
     s = std::round(v / 0.05) * 0.05;
   }
-  double mean = 0.0;
-  for (double s : y) mean += s;
-  mean /= static_cast<double>(n);
-  double g[4] = {};
-  for (int k = 0; k < 4; ++k) {
-    for (std::size_t i = static_cast<std::size_t>(k); i < n; ++i) g[k] += (y[i] - mean) * (y[i - static_cast<std::size_t>(k)] - mean);
-    g[k] /= static_cast<double>(n);
-  }
-  const double predicted = 0.5 * std::log2(((4 * g[0] + 2 * (g[1] - 2 * g[2] - g[3])) / 8.0) / (g[0] - g[1]));
-  const std::size_t f[] = {1, 2};
-  const auto c = ra::allan_deviation(y, 100.0, f);
-  const double measured = std::log2(c.points[1].adev / c.points[0].adev);
+  const auto g = autocovariances_0_to_3(y);
+  const double predicted = predicted_first_octave_slope(g);
+  const double measured = measured_first_octave_slope(y);
   EXPECT_NEAR(measured, predicted, 0.003);
   EXPECT_NEAR(measured, -0.32, 0.02);  // far from -1/2 (white) and from -1 (quantized angle)
 }
@@ -296,20 +313,10 @@ TEST(AllanShortTau, AdisRecordSlopeIsItsAutocorrelation) {
   std::getline(in, line);
   std::vector<double> y;
   while (std::getline(in, line)) y.push_back(std::stod(line.substr(0, line.find(','))));
-  const std::size_t n = y.size();
-  double mean = 0.0;
-  for (double s : y) mean += s;
-  mean /= static_cast<double>(n);
-  double g[4] = {};
-  for (int k = 0; k < 4; ++k) {
-    for (std::size_t i = static_cast<std::size_t>(k); i < n; ++i) g[k] += (y[i] - mean) * (y[i - static_cast<std::size_t>(k)] - mean);
-    g[k] /= static_cast<double>(n);
-  }
+  const auto g = autocovariances_0_to_3(y);
   EXPECT_NEAR(g[1] / g[0], 0.17, 0.005);  // lag-1 autocorrelation of gyro_x
-  const double predicted = 0.5 * std::log2(((4 * g[0] + 2 * (g[1] - 2 * g[2] - g[3])) / 8.0) / (g[0] - g[1]));
-  const std::size_t f[] = {1, 2};
-  const auto c = ra::allan_deviation(y, 100.0, f);
-  const double measured = std::log2(c.points[1].adev / c.points[0].adev);
+  const double predicted = predicted_first_octave_slope(g);
+  const double measured = measured_first_octave_slope(y);
   EXPECT_NEAR(measured, -0.31, 0.005);
   EXPECT_NEAR(measured, predicted, 0.002);
 }
