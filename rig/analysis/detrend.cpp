@@ -32,7 +32,8 @@ ScaledFit fit_scaled(std::span<const double> x, std::span<const double> time_s, 
   // below 20, so accumulating sum u^(j+k) and sum u^j x in long double loses nothing a QR of the
   // n x 3 design would keep, at one pass over the data instead of a Householder sweep per column.
   long double su[5] = {}, sy[3] = {};
-  auto u_of = [&](std::size_t i) { return ((time_s[i] - t0) - half) / half; };
+  const double inv_half = 1.0 / half;
+  auto u_of = [&](std::size_t i) { return ((time_s[i] - t0) - half) * inv_half; };
   // Sums in double over blocks of 1024, block sums in long double.
   for (std::size_t start = 0; start < x.size(); start += 1024) {
     const std::size_t end = std::min(x.size(), start + 1024);

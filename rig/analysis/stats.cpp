@@ -18,6 +18,10 @@
 namespace rig::analysis {
 namespace {
 
+// Round half away from zero to an integer by truncation: inline, where std::round is a libm
+// call on the SSE2 baseline (|t| is far below 2^62 for any level index here).
+inline long long round_to_integer(double t) { return static_cast<long long>(t + (t >= 0.0 ? 0.5 : -0.5)); }
+
 double two_sided_t_p(double t, double dof) {
   if (!std::isfinite(t)) return 0.0;
   const boost::math::students_t dist(dof);
@@ -331,7 +335,7 @@ ChiSquareTest chi_square_impl(std::span<const double> x, std::size_t bins, BinRu
     const auto last = static_cast<long long>(observed.size()) - 1;
     const double inv_lsb = 1.0 / q->lsb;  // samples sit within 1e-6 lsb of a level: no rounding doubt
     for (double v : x) {
-      const auto k = static_cast<long long>(std::round((v - q->offset) * inv_lsb) - k_lo);
+      const auto k = round_to_integer((v - q->offset) * inv_lsb) - static_cast<long long>(k_lo);
       observed[static_cast<std::size_t>(std::clamp(k, 0LL, last))] += 1.0;
     }
   } else {
@@ -467,7 +471,7 @@ Quantization detect_quantization(std::span<const double> x, std::size_t max_leve
   double worst = 0.0;
   const double inv_step = 1.0 / step;  // the deviation check below catches any rounding doubt
   for (std::size_t i = 0; i < x.size(); ++i) {
-    const double k = std::round((x[i] - q.offset) * inv_step);
+    const double k = static_cast<double>(round_to_integer((x[i] - q.offset) * inv_step));
     const double off = std::fabs(x[i] - q.offset - k * step);
     worst = std::max(worst, off);
     if (off > tol) {
