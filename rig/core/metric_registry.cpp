@@ -49,7 +49,7 @@ std::vector<MetricDef> build_registry() {
   add({"filtered_arw", G::noise, U::angle_random_walk, S::quiet, "angle random walk of the board's output",
        "as `raw_arw`", {}});
   add({"raw_bias_instability", G::noise, U::signal, S::quiet, "bias instability of the input",
-       "minimum of the Allan deviation / 0.664 (longest quiet stretch)", {}});
+       "first flat minimum of the Allan deviation / 0.664 (longest quiet stretch; docs/allan.md: the global minimum is in the detail); NaN where the curve has no floor", {}});
   add({"filtered_bias_instability", G::noise, U::signal, S::quiet, "bias instability of the board's output",
        "as `raw_bias_instability`", {}});
   add({"truth_mean_error", G::noise, U::signal, S::quiet,

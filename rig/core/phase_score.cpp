@@ -60,9 +60,22 @@ void add_allan(MetricSheet& sheet, const char* prefix, std::span<const double> y
     }
     nlohmann::json detail = {{"tau", tau}, {"adev", adev}, {"samples", y.size()}};
     if (!terms.arw.found) detail["why"] = "no slope -1/2 region in the Allan deviation";
+    // The interval as factors of the value: the value is scaled to its display unit, the detail is not.
+    if (terms.arw.found) detail["ci_relative"] = {terms.arw.lo / terms.arw.value, terms.arw.hi / terms.arw.value};
+    if (terms.arw.found) detail["edf"] = terms.arw.edf;
     sheet.add(arw, terms.arw.found ? terms.arw.value : std::nan(""), detail);
-    if (terms.bias_instability.found) sheet.add(bi, terms.bias_instability.value);
-    else sheet.not_measured(bi, "no minimum in the Allan deviation");
+    auto term_json = [&](const an::NoiseTerm& t) {
+      return nlohmann::json{{"value", t.value}, {"ci", {t.lo, t.hi}}, {"edf", t.edf},
+                            {"tau_s", curve.points[t.point].tau_s}, {"adev_minimum", t.minimum}};
+    };
+    nlohmann::json bi_detail = nlohmann::json::object();
+    if (terms.bias_instability_global.found) bi_detail["global_minimum"] = term_json(terms.bias_instability_global);
+    if (terms.bias_instability.found) {
+      bi_detail["first_flat_minimum"] = term_json(terms.bias_instability);
+      sheet.add(bi, terms.bias_instability.value, bi_detail);
+    } else {
+      sheet.not_measured(bi, "no flat minimum in the Allan deviation (the curve does not level off)");
+    }
   } catch (const std::invalid_argument& e) {
     sheet.not_measured(arw, e.what());
     sheet.not_measured(bi, e.what());

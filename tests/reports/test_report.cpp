@@ -338,7 +338,9 @@ TEST_F(ReportTest, RunReportHasVerdictMetadataCriteriaTable2AndSignature) {
   // The excerpt draws 500 samples exactly, per series.
   EXPECT_NE(html.find("samples 9750 to 10249, every sample drawn"), std::string::npos);
   EXPECT_NE(html.find("raw ARW N = "), std::string::npos);
-  EXPECT_NE(html.find("filtered BI = "), std::string::npos);
+  // Bias instability is read at the first flat minimum (docs/allan.md): this filtered curve never
+  // levels off, so it has none and the plot must not claim one.
+  EXPECT_EQ(html.find("filtered BI = "), std::string::npos);
 }
 
 TEST_F(ReportTest, Table2CarriesThePublishedFigures) {
