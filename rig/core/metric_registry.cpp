@@ -95,17 +95,68 @@ std::vector<MetricDef> build_registry() {
        "numeric fault bits the bit-exact model latched on the same input",
        "what a board that matches the model bit for bit latches too (bits as `numeric_fault_flags`)", {}});
 
-  // ---- dynamics: the rate signals, on the scored segment ----
-  add({"tracking_error_rms", G::dynamics, U::signal, S::signal,
-       "RMS(response - signal), response = filtered - (calibration bias + trend)",
-       "from the first non-zero signal sample of the scored segment; drift residue counts as error",
-       {{"tracking_error_max", B::upper}}, 0.1});
-  add({"tracking_delay_s", G::dynamics, U::seconds, S::signal,
-       "lag (0..5 s) maximising the cross-covariance of the response with the signal",
-       "searched in whole samples", {{"tracking_delay_max_s", B::upper}}, 0.1});
-  add({"tracking_gain", G::dynamics, U::one, S::signal,
-       "least-squares gain of the response on the signal delayed by `tracking_delay_s`", "sum(x y) / sum(x x)",
-       {{"tracking_gain_min", B::lower}, {"tracking_gain_max", B::upper}}, 0.1});
+  // ---- dynamics: the [dynamics] test signal on the scored segment, against the closed form ----
+  // Measured on the board's response = output - (the configured bias and trend); the expectation
+  // is the closed form of the design the board was configured with (kf_response.hpp). Methods and
+  // accuracy: docs/filter.md, "Dynamic response".
+  add({"dc_gain", G::dynamics, U::one, S::signal,
+       "DC gain: the board's mean response to a constant rate over that rate",
+       "mean of the response over the constant segment's settled window / `constant_rate` "
+       "(rig::analysis::measure_dc_gain); detail: window, rate",
+       {{"dc_gain_min", B::lower}, {"dc_gain_max", B::upper}}, 0.01});
+  add({"dc_gain_expected", G::dynamics, U::one, S::design, "DC gain of the configured filter, closed form",
+       "H(1) = Z (I - F)^-1 K, F = (I - K Z) T, K the design's steady-state gain (dsp::filter::dc_gain)", {}});
+  add({"dc_gain_error", G::dynamics, U::one, S::signal, "abs(`dc_gain` - `dc_gain_expected`)",
+       "the board against the closed form of its own configuration; detail `signed`", {{"dc_gain_error_max", B::upper}},
+       0.1});
+  add({"rise_time_s", G::dynamics, U::seconds, S::signal, "10-90 % rise time of the step response",
+       "the step constant_rate -> step_rate normalised by the two settled levels, crossings interpolated linearly, the "
+       "sample before the step at t = -T_s (rig::analysis::measure_step); detail `step_response`: measured and "
+       "closed-form normalised response against t",
+       {{"rise_time_max_s", B::upper}}, 0.1});
+  add({"rise_time_expected_s", G::dynamics, U::seconds, S::design, "10-90 % rise time of the configured filter, closed form",
+       "dsp::filter::step_figures, the same convention", {}});
+  add({"rise_time_error_s", G::dynamics, U::seconds, S::signal, "abs(`rise_time_s` - `rise_time_expected_s`)",
+       "detail `signed`, `samples` (in sample periods)", {{"rise_time_error_max_s", B::upper}}, 0.1});
+  add({"settling_time_s", G::dynamics, U::seconds, S::signal, "settling time of the step response into +-2 % for good",
+       "as `rise_time_s`; NaN when still outside the band at the step segment's end", {{"settling_time_max_s", B::upper}},
+       0.1});
+  add({"settling_time_expected_s", G::dynamics, U::seconds, S::design, "settling time (+-2 %) of the configured filter, closed form",
+       "dsp::filter::step_figures", {}});
+  add({"settling_time_error_s", G::dynamics, U::seconds, S::signal,
+       "abs(`settling_time_s` - `settling_time_expected_s`)", "detail `signed`, `samples`",
+       {{"settling_time_error_max_s", B::upper}}, 0.1});
+  add({"overshoot", G::dynamics, U::one, S::signal, "overshoot of the step response, a fraction of the step",
+       "max(0, max v - 1) over the step segment, v the normalised response", {{"overshoot_max", B::upper}}, 0.1});
+  add({"overshoot_expected", G::dynamics, U::one, S::design, "overshoot of the configured filter, closed form",
+       "dsp::filter::step_figures", {}});
+  add({"overshoot_error", G::dynamics, U::one, S::signal, "abs(`overshoot` - `overshoot_expected`)", "detail `signed`",
+       {{"overshoot_error_max", B::upper}}, 0.1});
+  add({"group_delay_s", G::dynamics, U::seconds, S::signal, "low-frequency group delay, from the step response",
+       "T_s sum_{j>=0} (1 - v(j)) over the step segment: the centroid of the impulse response", {{"group_delay_max_s", B::upper}},
+       0.1});
+  add({"group_delay_expected_s", G::dynamics, U::seconds, S::design, "low-frequency group delay of the configured filter, closed form",
+       "Z (I-F)^-1 F (I-F)^-1 K / H(1) T_s (dsp::filter::group_delay_low_s)", {}});
+  add({"group_delay_error_s", G::dynamics, U::seconds, S::signal, "abs(`group_delay_s` - `group_delay_expected_s`)",
+       "detail `signed`, `samples`; a board one sample late reads exactly one sample period more",
+       {{"group_delay_error_max_s", B::upper}}, 0.1});
+  add({"sine_gain_error", G::dynamics, U::one, S::signal,
+       "worst abs(measured gain - closed-form gain abs(H(f))) over the stepped-sine frequencies",
+       "least-squares sine fit of response and input over whole periods of each burst (rig::analysis::measure_sine); "
+       "detail `frequencies`: per frequency f_hz, gain, gain_expected, phase_deg, phase_expected_deg, periods",
+       {{"sine_gain_error_max", B::upper}}, 0.1});
+  add({"sine_phase_error_deg", G::dynamics, U::degrees, S::signal,
+       "worst abs(measured phase - closed-form phase arg H(f)) over the stepped-sine frequencies",
+       "as `sine_gain_error`; differences wrapped into (-180, 180] deg", {{"sine_phase_error_max_deg", B::upper}}, 0.1});
+  add({"bandwidth_3db_hz", G::dynamics, U::hertz, S::signal, "-3 dB bandwidth from the stepped-sine gains",
+       "first frequency whose gain is <= abs(dc_gain) / sqrt(2), interpolated in (ln f, dB) with the one before "
+       "(rig::analysis::bandwidth_from_gains); NaN when the grid does not bracket it; detail: the same interpolation "
+       "on the closed-form gains (`grid_expected_hz`)",
+       {{"bandwidth_3db_min_hz", B::lower}, {"bandwidth_3db_max_hz", B::upper}}, 0.05});
+  add({"bandwidth_3db_expected_hz", G::dynamics, U::hertz, S::design, "-3 dB bandwidth of the configured filter, closed form",
+       "lowest f in (0, Nyquist] with abs(H) = abs(H(1)) / sqrt(2) (dsp::filter::bandwidth_3db); NaN when never reached "
+       "below Nyquist; detail `curve`: gain and phase on a log grid up to Nyquist",
+       {}});
 
   // ---- health: the board's own figures during the stream ----
   add({"cycles_per_sample", G::health, U::cycles, S::stream, "board CPU cycles per sample, mean over the batches",
@@ -129,6 +180,15 @@ std::vector<MetricDef> build_registry() {
        "16 not configured",
        "ERROR NUMERIC reports during the stream OR STATUS fault_flags asked at its end; detail: the bit names",
        {{"numeric_fault_flags_equals", B::equal}}, 0.0});
+  add({"paced_overruns", G::health, U::frames, S::stream,
+       "paced stream ([link] paced = true): batches whose reply came later than the overrun deadline after their due time",
+       "drivers LinkStats::overruns; a batch is due when its first sample would arrive from the gyro (first_index / "
+       "rate_hz after the start); deadline `[link] overrun_deadline_ms`, by default the window's span (window x batch / "
+       "rate): a later reply holds back the stream; not measured unpaced",
+       {{"paced_overruns_max", B::upper}}, 0.0});
+  add({"paced_worst_lateness_ms", G::health, U::milliseconds, S::stream,
+       "paced stream: the latest reply after its batch's due time", "drivers LinkStats::worst_lateness_ms",
+       {{"paced_worst_lateness_max_ms", B::upper}}, 0.1});
   add({"convergence_samples", G::health, U::samples, S::whole,
        "samples after the reset until the gain stays within 1e-3 (every component) of the design's steady-state gain",
        "the board does not report its gain: read from the host's bit-exact model of the board and claimed only when "
@@ -187,6 +247,7 @@ std::string_view to_string(Segment s) noexcept {
     case S::quiet: return "quiet scored";
     case S::signal: return "scored, signals";
     case S::stream: return "stream";
+    case S::design: return "closed form";
   }
   return "?";
 }
@@ -213,6 +274,7 @@ Unit unit_for(UnitRule rule, std::string_view u) {
       return {needs_parentheses(u) ? fmt::format("({})*sqrt(s)", u) : fmt::format("{}*sqrt(s)", u)};
     case U::seconds: return {"s"};
     case U::hertz: return {"Hz"};
+    case U::degrees: return {"deg"};
     case U::cycles: return {"cycles"};
     case U::samples: return {"samples"};
     case U::resets: return {"resets"};
@@ -255,11 +317,21 @@ std::optional<KeyRef> find_acceptance_key(std::string_view key) noexcept {
 }
 
 const std::vector<RetiredKey>& retired_acceptance_keys() {
+  static constexpr std::string_view kTracking =
+      "retired: the tracking figures (a cross-covariance lag searched in whole samples, which read a delay of 0 on "
+      "every run, and a gain at that lag); state a [dynamics] test signal and limit the dynamics metrics, measured and "
+      "against the configured filter's closed form: dc_gain_min, dc_gain_error_max, group_delay_error_max_s, "
+      "settling_time_error_max_s, sine_gain_error_max, sine_phase_error_max_deg, ... (docs/metrics.md)";
   static const std::vector<RetiredKey> keys = {
       {"link_errors_max",
        "retired: it limited link_unrecovered_errors, the constant 0 (a stream that loses data aborts the run, exit 2); "
        "it no longer states a criterion. Board health: board_resets_max, numeric_fault_flags_equals, "
-       "cpu_budget_fraction_worst_max (docs/metrics.md)"},
+       "cpu_budget_fraction_worst_max (docs/metrics.md)",
+       true},
+      {"tracking_error_max", kTracking},
+      {"tracking_delay_max_s", kTracking},
+      {"tracking_gain_min", kTracking},
+      {"tracking_gain_max", kTracking},
   };
   return keys;
 }

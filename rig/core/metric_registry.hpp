@@ -28,6 +28,7 @@ enum class Segment {
   quiet,        // the scored segment without rate signals and their settling margins
   signal,       // the scored segment from the first rate signal on
   stream,       // the link and the board during the stream, not a sample statistic
+  design,       // the configured filter design, closed form: no sample involved
 };
 std::string_view to_string(Segment s) noexcept;
 
@@ -38,7 +39,7 @@ enum class UnitRule {
   signal,              // u
   signal_squared,      // u^2, e.g. (deg/s)^2
   angle_random_walk,   // u = A/s: A/sqrt(h) (x 60); u = A/h: A/sqrt(h) (/ 60); else u*sqrt(s)
-  seconds, hertz, cycles, samples, resets, restarts, frames, events, samples_per_second,
+  seconds, hertz, degrees, cycles, samples, resets, restarts, frames, events, samples_per_second,
   milliseconds, nats, bitmask,
 };
 struct Unit {
@@ -88,11 +89,14 @@ struct KeyRef {
 std::optional<KeyRef> find_acceptance_key(std::string_view key) noexcept;
 
 // Acceptance keys that no longer limit anything, with what to use instead. A scenario that states
-// one still loads (a note is printed): today's runs abort when the stream loses data, so the
-// figure they limited was the constant 0.
+// one that `still_loads` loads with a printed note (link_errors_max: today's runs abort when the
+// stream loses data, so the figure it limited was the constant 0); any other is a load error, so
+// a scenario never loses a criterion it relied on without being told (the tracking_* figures: their
+// delay read 0).
 struct RetiredKey {
   std::string_view key;
   std::string_view note;
+  bool still_loads = false;
 };
 const std::vector<RetiredKey>& retired_acceptance_keys();
 

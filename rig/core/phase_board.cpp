@@ -30,7 +30,8 @@ wire_configure to_wire(const kf_config& k) {
   return w;
 }
 
-drivers::SessionOptions session_options(const Scenario& sc, const std::string& port, std::size_t samples) {
+drivers::SessionOptions session_options(const Scenario& sc, const std::string& port, std::size_t samples,
+                                        double rate_hz) {
   drivers::SessionOptions so;
   // The handshake drains boot noise until the line has been quiet boot_quiet_ms (60 ms by
   // default: a real board's banner can pause). An emulator we spawned has printed its pty path
@@ -59,10 +60,19 @@ drivers::SessionOptions session_options(const Scenario& sc, const std::string& p
     so.link_timeout_ms = std::max(so.link_timeout_ms, 2 * sc.link.faults->stall_ms + sc.link.timeout_ms);
     so.max_transmissions = std::max(so.max_transmissions, 200 + 2 * sc.link.faults->stall_ms / so.min_frame_timeout_ms);
   }
+  // Paced ([link] paced): the gyro's own rate; the stream then takes samples / rate at least, and a
+  // board that overruns (a `slow` one under --realtime) longer still.
+  if (sc.link.paced) {
+    so.pacing_samples_per_s = rate_hz;
+    so.overrun_deadline_ms = sc.link.overrun_deadline_ms;
+  }
+  const double paced_ms = sc.link.paced ? 4.0 * 1000.0 * static_cast<double>(samples) / rate_hz : 0.0;
   so.run_timeout_ms = sc.link.run_timeout_s > 0
                           ? sc.link.run_timeout_s * 1000
-                          : static_cast<int>(60000 + (sc.link.baud > 0 ? 20.0 * 1000.0 * 10.0 * 4.0 / sc.link.baud : 0.05) *
-                                                         static_cast<double>(samples));
+                          : static_cast<int>(std::min(
+                                60000 + paced_ms + (sc.link.baud > 0 ? 20.0 * 1000.0 * 10.0 * 4.0 / sc.link.baud : 0.05) *
+                                                       static_cast<double>(samples),
+                                2e9));
   // A board that reboots mid-run is a board defect to judge (board_resets), not a reason to
   // lose the run: reconfigure, RESET, restart from sample 0; a third reset aborts.
   so.restart_on_board_reset = true;
@@ -116,7 +126,7 @@ BoardLink connect_phase(const Scenario& sc, const Plan& plan, const ConnectOptio
     link.faults = fi.get();
     link.transport = std::move(fi);
   }
-  link.session = std::make_unique<drivers::LinkSession>(*link.transport, session_options(sc, options.port, plan.input_words.size()));
+  link.session = std::make_unique<drivers::LinkSession>(*link.transport, session_options(sc, options.port, plan.input_words.size(), 1.0 / plan.model.dt_s));
   auto hello = link.session->handshake();
   if (!hello) fail(Phase::connect, "handshake", hello.error());
   link.board = hello.value();

@@ -34,7 +34,28 @@ std::size_t sample_at(double t_s, double rate_hz, std::size_t n) {
   return k >= static_cast<double>(n) ? n : static_cast<std::size_t>(k);  // compared as doubles: no overflowing cast
 }
 
-Segments split(const Scenario& sc, std::size_t n, double rate_hz) {
+// The [dynamics] test signal's window: after the calibration segment, clear of every [[signals]]
+// window (their sum would be measured as the filter's response to the test signal).
+void add_dynamics_window(const Scenario& sc, const DynamicsTest& test, double rate_hz, Segments& seg) {
+  const Window w{test.start, test.end()};
+  const std::string where = fmt::format("{}:{}: dynamics", sc.file.string(), sc.dynamics ? sc.dynamics->line : 0);
+  if (w.begin < seg.calibration_end)
+    throw PhaseError(Phase::calibrate,
+                     fmt::format("{}: the test signal starts at {:g} s, inside the calibration segment [0, {:g} s) ({}): "
+                                 "the calibration must see the gyro at rest; raise start_s or shorten [calibration]",
+                                 where, static_cast<double>(w.begin) / rate_hz,
+                                 static_cast<double>(seg.calibration_end) / rate_hz, seg.rule));
+  for (const Window& other : seg.signals)
+    if (other.begin < w.end && w.begin < other.end)
+      throw PhaseError(Phase::calibrate,
+                       fmt::format("{}: the test signal [{:g} s, {:g} s) overlaps the [[signals]] window [{:g} s, {:g} s): "
+                                   "the dynamic figures would measure their sum",
+                                   where, static_cast<double>(w.begin) / rate_hz, static_cast<double>(w.end) / rate_hz,
+                                   static_cast<double>(other.begin) / rate_hz, static_cast<double>(other.end) / rate_hz));
+  seg.signals.push_back(w);
+}
+
+Segments split(const Scenario& sc, std::size_t n, double rate_hz, const std::optional<DynamicsTest>& dynamics) {
   Segments seg;
   seg.total = n;
   const CalibrationSpec& c = sc.calibration;
@@ -75,6 +96,7 @@ Segments split(const Scenario& sc, std::size_t n, double rate_hz) {
                                    seg.rule));
     seg.signals.push_back(w);
   }
+  if (dynamics) add_dynamics_window(sc, *dynamics, rate_hz, seg);
   return seg;
 }
 
@@ -127,7 +149,7 @@ double Calibration::trend_at(double t) const {
 
 Calibration calibrate_phase(const Scenario& sc, const SourceRecord& src) {
   Calibration cal;
-  cal.segments = split(sc, src.measured.size(), src.rate_hz);
+  cal.segments = split(sc, src.measured.size(), src.rate_hz, src.dynamics);
   const std::span<const double> calib(src.measured.data(), cal.segments.calibration_end);
   // The paper's section-3 pre-processing on the calibration segment: mean and F-tested trend.
   an::DetrendResult dt = an::detrend(calib, src.rate_hz);

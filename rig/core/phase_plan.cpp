@@ -58,7 +58,17 @@ Plan plan_phase(const Scenario& sc, const SourceRecord& src, const Calibration& 
   }
   plan.input_words.resize(src.measured.size());
   for (std::size_t k = 0; k < plan.input_words.size(); ++k) plan.input_words[k] = c3x_from_double(src.measured[k]);
-  const std::size_t own = settling_samples(plan.design, &plan.closed_loop_radius);
+  std::size_t own = settling_samples(plan.design, &plan.closed_loop_radius);
+  // A rate signal of a gyro's size (tens of deg/s) leaves a transient that 1e-3 of it is still far
+  // above the drift: the margin lasts until rho^k x the largest rate falls below 1e-3 of the
+  // drift's innovation standard deviation sqrt(Q).
+  double largest = 0.0;
+  for (double v : src.signal) largest = std::max(largest, std::abs(v));
+  const double rho = plan.closed_loop_radius;
+  if (largest > 0 && q > 0 && rho > 0 && rho < 1) {
+    const double tol = 1e-3 * std::sqrt(q) / largest;
+    if (tol < 1e-3) own = std::max(own, static_cast<std::size_t>(std::min(std::ceil(std::log(tol) / std::log(rho)), 1e15)));
+  }
   plan.settle_samples =
       sc.scoring.settle_s ? static_cast<std::size_t>(std::min(std::ceil(*sc.scoring.settle_s * src.rate_hz), 1e15)) : own;
   return plan;

@@ -6,11 +6,14 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <span>
 
 #include <fmt/format.h>
 
 #include "c3x_float.h"
+#include "kf_response.hpp"
+#include "rig/analysis/dynamics.hpp"
 #include "rig/analysis/allan.hpp"
 #include "rig/core/judge.hpp"
 #include "rig/core/metric_registry.hpp"
@@ -22,6 +25,7 @@ namespace rig::core {
 namespace {
 
 namespace an = rig::analysis;
+namespace fl = dsp::filter;
 constexpr double kGainTolerance = 1e-3;  // convergence: every gain component within this of steady state
 
 std::vector<double> gather(std::span<const double> x, const std::vector<Window>& windows) {
@@ -212,28 +216,239 @@ void score_model(const ScoreInput& in, MetricSheet& sheet) {
               {{"name", cal.fit->name()}, {"ar", cal.fit->ar}, {"ma", cal.fit->ma}, {"sigma2", cal.fit->sigma2}});
 }
 
-// The rate signals on the scored segment: response = output - (the calibration's bias + trend).
-void score_dynamics(const ScoreInput& in, const Series& s, MetricSheet& sheet) {
-  const char* names[] = {"tracking_error_rms", "tracking_delay_s", "tracking_gain"};
-  if (in.calibration.segments.signals.empty()) {
-    for (const char* m : names) sheet.explain_absent(m, "the scenario has no rate signal in the record");
+// ---- dynamics: the [dynamics] test signal on the board's output, beside the closed form ----
+
+constexpr const char* kMeasuredDynamics[] = {
+    "dc_gain",          "dc_gain_error",         "rise_time_s",    "rise_time_error_s",   "settling_time_s",
+    "settling_time_error_s", "overshoot",        "overshoot_error", "group_delay_s",      "group_delay_error_s",
+    "sine_gain_error",  "sine_phase_error_deg",  "bandwidth_3db_hz"};
+
+double deg(double rad) { return rad * 180.0 / M_PI; }
+// A phase difference in degrees, wrapped into (-180, 180].
+double wrap_deg(double d) {
+  d = std::fmod(d + 180.0, 360.0);
+  if (d <= 0) d += 360.0;
+  return d - 180.0;
+}
+
+// The configured filter's closed form (the design the board was sent): every run states it.
+struct ClosedForm {
+  std::optional<fl::ClosedLoop> loop;
+  double dc = NAN, delay = NAN;
+  fl::StepFigures step{NAN, NAN, NAN, NAN, 0};
+  fl::Bandwidth bandwidth{NAN, false};
+  std::string why;  // when loop or step is missing
+};
+
+ClosedForm closed_form(const ScoreInput& in) {
+  ClosedForm c;
+  try {
+    c.loop = fl::closed_loop(in.plan.design, 1.0 / in.source.rate_hz);
+    c.dc = fl::dc_gain(*c.loop);
+    c.delay = fl::group_delay_low_s(*c.loop);
+    c.bandwidth = fl::bandwidth_3db(*c.loop);
+    c.step = fl::step_figures(*c.loop);
+  } catch (const std::exception& e) {  // invalid_argument (period, dimension), domain_error (unstable loop)
+    c.why = fmt::format("no closed form of the configured filter: {}", e.what());
+  }
+  return c;
+}
+
+void add_or_why(MetricSheet& sheet, const char* name, double value, const std::string& why, nlohmann::json detail = nullptr) {
+  if (std::isnan(value)) sheet.not_measured(name, why);
+  else sheet.add(name, value, std::move(detail));
+}
+
+void score_closed_form(const ScoreInput& in, const ClosedForm& c, MetricSheet& sheet) {
+  const std::string why = c.why.empty() ? "the closed form's DC gain is 0: no step to normalise" : c.why;
+  nlohmann::json design = nullptr;
+  if (c.loop) {
+    std::vector<double> k(c.loop->k.data(), c.loop->k.data() + c.loop->n);
+    design = {{"steady_state_gain", k}, {"sample_period_s", c.loop->sample_period_s}, {"states", c.loop->n},
+              {"source", "dsp::filter::closed_loop of the design sent to the board (kf_response.hpp)"}};
+  }
+  add_or_why(sheet, "dc_gain_expected", c.dc, c.why, design);
+  add_or_why(sheet, "rise_time_expected_s", c.step.rise_time_s, why, {{"samples", c.step.rise_time_s * in.source.rate_hz}});
+  add_or_why(sheet, "settling_time_expected_s", c.step.settling_time_s, why,
+             {{"samples", c.step.settling_time_s * in.source.rate_hz}});
+  add_or_why(sheet, "overshoot_expected", c.step.overshoot, why);
+  add_or_why(sheet, "group_delay_expected_s", c.delay, why, {{"samples", c.delay * in.source.rate_hz}});
+  if (!c.loop) {
+    sheet.not_measured("bandwidth_3db_expected_hz", c.why);
     return;
   }
-  const Window scored = in.calibration.segments.scored();
-  const double rate = in.source.rate_hz;
-  std::vector<double> response(scored.size());
-  for (std::size_t i = 0; i < response.size(); ++i) {
-    const std::size_t k = scored.begin + i;
-    response[i] = s.filtered[k] - in.calibration.trend_at(static_cast<double>(k) / rate);
+  // Gain and phase on a log grid over the three decades below Nyquist, for plots.
+  const double nyquist = 0.5 * in.source.rate_hz;
+  nlohmann::json f = nlohmann::json::array(), g = nlohmann::json::array(), ph = nlohmann::json::array();
+  for (int i = 0; i <= 60; ++i) {
+    const double hz = nyquist * std::pow(10.0, -3.0 + 3.0 * i / 60.0);
+    f.push_back(hz);
+    g.push_back(fl::gain(*c.loop, hz));
+    ph.push_back(deg(fl::phase_rad(*c.loop, hz)));
   }
-  const std::span<const double> truth(in.source.signal.data() + scored.begin, scored.size());
+  nlohmann::json detail = {{"curve", {{"f_hz", f}, {"gain", g}, {"phase_deg", ph}}}};
+  if (c.bandwidth.reached) {
+    sheet.add("bandwidth_3db_expected_hz", c.bandwidth.hz, std::move(detail));
+  } else {
+    detail["why"] = std::isnan(c.bandwidth.hz)
+                        ? std::string("the closed form's DC gain is 0")
+                        : fmt::format("the closed form's gain never falls 3 dB below its DC gain up to Nyquist ({:g} Hz, a "
+                                      "lower bound)", nyquist);
+    detail["lower_bound_hz"] = std::isnan(c.bandwidth.hz) ? nlohmann::json(nullptr) : nlohmann::json(c.bandwidth.hz);
+    sheet.add("bandwidth_3db_expected_hz", NAN, std::move(detail));
+  }
+}
+
+// |measured - expected| with the signed difference (and in sample periods for a time).
+void add_error(MetricSheet& sheet, const char* name, double measured, double expected, const char* measured_name,
+               double rate_hz, bool seconds) {
+  if (std::isnan(measured) || std::isnan(expected)) {
+    sheet.not_measured(name, fmt::format("{} not measured", std::isnan(measured) ? measured_name : "the closed form"));
+    return;
+  }
+  nlohmann::json detail = {{"signed", measured - expected}, {"measured", measured}, {"expected", expected}};
+  if (seconds) detail["samples"] = (measured - expected) * rate_hz;
+  sheet.add(name, std::abs(measured - expected), std::move(detail));
+}
+
+// The normalised step response beside the closed form's, from the sample before the step.
+nlohmann::json step_detail(std::span<const double> response, const an::StepMeasurement& m, const an::Segment& step,
+                           const ClosedForm& c, double rate_hz) {
+  const double settle = std::isnan(c.step.settling_time_s) ? 0.0 : c.step.settling_time_s;
+  const std::size_t n = std::min<std::size_t>({step.end - step.begin, static_cast<std::size_t>(2.0 * settle * rate_hz) + 20, 1000});
+  const auto expected = c.loop ? fl::step_response(*c.loop, n) : std::vector<double>();
+  nlohmann::json t = nlohmann::json::array(), measured = nlohmann::json::array(), closed = nlohmann::json::array();
+  for (std::size_t j = 0; j <= n; ++j) {  // j = 0 is the sample before the step (t = -T_s)
+    t.push_back((static_cast<double>(j) - 1.0) / rate_hz);
+    measured.push_back((response[step.begin + j - 1] - m.initial) / (m.final - m.initial));
+    closed.push_back(j == 0 ? 0.0 : expected.empty() ? NAN : expected[j - 1] / c.dc);
+  }
+  return {{"t_s", t}, {"measured", measured}, {"expected", closed}, {"initial", m.initial}, {"final", m.final}};
+}
+
+void score_dynamics(const ScoreInput& in, const Series& s, MetricSheet& sheet) {
+  const ClosedForm c = closed_form(in);
+  score_closed_form(in, c, sheet);
+  if (!in.source.dynamics) {
+    for (const char* m : kMeasuredDynamics) sheet.explain_absent(m, "the scenario states no [dynamics] test signal");
+    return;
+  }
+  const DynamicsTest& test = *in.source.dynamics;
+  const double rate = in.source.rate_hz;
+  const std::size_t n = test.signal.rate.size();
+  const std::span<const double> output(s.filtered.data() + test.start, n);
+  std::vector<double> baseline(n);  // the bias and trend the board was configured with
+  for (std::size_t i = 0; i < n; ++i) baseline[i] = in.calibration.trend_at(static_cast<double>(test.start + i) / rate);
+  an::DynamicsMeasurement m;
   try {
-    Tracking tr = tracking(truth, response, rate, static_cast<std::size_t>(5 * rate));
-    sheet.add("tracking_error_rms", tr.rms_error, {{"samples", tr.samples}});
-    sheet.add("tracking_delay_s", tr.delay_s);
-    sheet.add("tracking_gain", tr.gain);
+    m = an::measure_dynamics(output, baseline, test.signal);
   } catch (const std::invalid_argument& e) {
-    for (const char* m : names) sheet.not_measured(m, e.what());
+    for (const char* name : kMeasuredDynamics) sheet.not_measured(name, e.what());
+    return;
+  }
+  const std::vector<double> response = an::signal_response(output, baseline);
+  const an::Segment* constant = nullptr;
+  const an::Segment* step = nullptr;
+  for (const auto& seg : test.signal.segments) {
+    if (seg.kind == an::Segment::Kind::constant) constant = &seg;
+    if (seg.kind == an::Segment::Kind::step) step = &seg;
+  }
+  auto seconds_at = [&](std::size_t i) { return static_cast<double>(test.start + i) / rate; };
+
+  // DC gain. The detail says whether the plan's settle allowances outlast this design's transient
+  // (to 1e-6 of a jump): when they do not, the measured figures differ from the closed form because
+  // the filter is too slow for the test, and the error criteria say so.
+  nlohmann::json dc_detail = {{"constant_rate", constant->level},
+                              {"window_s", {seconds_at(constant->measure_begin), seconds_at(constant->end)}},
+                              {"expected", c.dc}};
+  if (c.loop) {
+    const auto& plan = in.scenario.dynamics->plan;
+    const double allowance = plan.sine_hz.empty() ? plan.constant_settle_s : std::min(plan.constant_settle_s, plan.sine_settle_s);
+    try {
+      const double transient = static_cast<double>(fl::transient_samples(*c.loop, 1e-6)) / rate;
+      dc_detail["design_transient_s"] = transient;
+      dc_detail["settle_allowance_s"] = allowance;
+      dc_detail["allowance_covers_transient"] = allowance >= transient;
+    } catch (const std::exception& e) {
+      dc_detail["design_transient_s"] = e.what();
+    }
+  }
+  sheet.add("dc_gain", m.dc_gain, std::move(dc_detail));
+  add_error(sheet, "dc_gain_error", m.dc_gain, c.dc, "dc_gain", rate, false);
+
+  // Step response
+  if (!step) {
+    for (const char* name : {"rise_time_s", "settling_time_s", "overshoot", "group_delay_s", "rise_time_error_s",
+                             "settling_time_error_s", "overshoot_error", "group_delay_error_s"})
+      sheet.not_measured(name, "the [dynamics] plan has no step (step_s = 0)");
+  } else {
+    const auto& st = m.step;
+    const bool stepped = st.final != st.initial && std::isfinite(st.final - st.initial);
+    const std::string flat = fmt::format("the response does not step: its settled levels before and after the step are "
+                                         "both {:.6g} ({})", st.initial, in.source.unit);
+    nlohmann::json curve = stepped ? step_detail(response, st, *step, c, rate) : nlohmann::json(nullptr);
+    nlohmann::json rise_detail = {{"step", {constant->level, step->level}}, {"step_at_s", seconds_at(step->begin)}};
+    if (stepped) rise_detail["step_response"] = std::move(curve);
+    add_or_why(sheet, "rise_time_s", st.rise_time_s,
+               stepped ? "the normalised response does not cross 10 % and 90 % within the step segment" : flat,
+               std::move(rise_detail));
+    add_or_why(sheet, "settling_time_s", st.settling_time_s,
+               stepped ? fmt::format("the response is still outside +-2 % of its final level at the step segment's end "
+                                     "({:g} s after the step)", static_cast<double>(step->end - step->begin) / rate)
+                       : flat);
+    add_or_why(sheet, "overshoot", st.overshoot, flat);
+    add_or_why(sheet, "group_delay_s", st.group_delay_s, flat);
+    add_error(sheet, "rise_time_error_s", st.rise_time_s, c.step.rise_time_s, "rise_time_s", rate, true);
+    add_error(sheet, "settling_time_error_s", st.settling_time_s, c.step.settling_time_s, "settling_time_s", rate, true);
+    add_error(sheet, "overshoot_error", st.overshoot, c.step.overshoot, "overshoot", rate, false);
+    add_error(sheet, "group_delay_error_s", st.group_delay_s, c.delay, "group_delay_s", rate, true);
+  }
+
+  // Stepped sine: gain and phase per frequency against |H| and arg H
+  if (m.sines.empty()) {
+    for (const char* name : {"sine_gain_error", "sine_phase_error_deg", "bandwidth_3db_hz"})
+      sheet.not_measured(name, "the [dynamics] plan has no stepped sine (sine_hz is empty)");
+    return;
+  }
+  double worst_gain = 0, worst_phase = 0;
+  std::vector<double> freqs, expected_gains;
+  nlohmann::json per = nlohmann::json::array();
+  for (const auto& sm : m.sines) {
+    const double g = c.loop ? fl::gain(*c.loop, sm.frequency_hz) : NAN;
+    const double ph = c.loop ? deg(fl::phase_rad(*c.loop, sm.frequency_hz)) : NAN;
+    const double ge = sm.gain - g, pe = wrap_deg(deg(sm.phase_rad) - ph);
+    worst_gain = std::isnan(ge) || std::isnan(worst_gain) ? NAN : std::max(worst_gain, std::abs(ge));
+    worst_phase = std::isnan(pe) || std::isnan(worst_phase) ? NAN : std::max(worst_phase, std::abs(pe));
+    per.push_back({{"f_hz", sm.frequency_hz}, {"gain", sm.gain}, {"gain_expected", g}, {"gain_error", ge},
+                   {"phase_deg", deg(sm.phase_rad)}, {"phase_expected_deg", ph}, {"phase_error_deg", pe},
+                   {"periods", sm.periods}, {"samples", sm.samples}});
+    freqs.push_back(sm.frequency_hz);
+    expected_gains.push_back(g);
+  }
+  const std::string why_sine = c.loop ? "a stepped-sine fit gave no finite gain or phase" : c.why;
+  add_or_why(sheet, "sine_gain_error", worst_gain, why_sine,
+             {{"frequencies", per}, {"amplitude", m.sines.empty() ? 0.0 : test.signal.segments.back().amplitude}});
+  add_or_why(sheet, "sine_phase_error_deg", worst_phase, why_sine, {{"frequencies", per.size()}});
+
+  // -3 dB bandwidth from the same gains; the closed form's gains on the same grid, interpolated
+  // the same way, say what an exact board reads there.
+  using B = an::BandwidthEstimate::Bracket;
+  nlohmann::json bw = {{"grid_hz", freqs}};
+  if (c.loop) {
+    const an::BandwidthEstimate on_grid = an::bandwidth_from_gains(freqs, expected_gains, c.dc);
+    bw["grid_expected_hz"] = on_grid.bracket == B::within ? nlohmann::json(on_grid.hz) : nlohmann::json(nullptr);
+  }
+  if (std::isnan(m.dc_gain)) {
+    sheet.not_measured("bandwidth_3db_hz", "dc_gain not measured");
+  } else if (m.bandwidth.bracket == B::within) {
+    sheet.add("bandwidth_3db_hz", m.bandwidth.hz, std::move(bw));
+  } else {
+    bw["why"] = m.bandwidth.bracket == B::above_grid
+                    ? fmt::format("the gain stays above |dc_gain| / sqrt(2) up to the highest stepped-sine frequency, {:g} "
+                                  "Hz (a lower bound)", freqs.back())
+                    : fmt::format("the gain is already below |dc_gain| / sqrt(2) at the lowest stepped-sine frequency, {:g} "
+                                  "Hz (an upper bound)", freqs.front());
+    sheet.add("bandwidth_3db_hz", NAN, std::move(bw));
   }
 }
 
@@ -253,6 +468,15 @@ void score_health(const ScoreInput& in, MetricSheet& sheet) {
     sheet.not_measured("cpu_budget_fraction_worst", "the board's HELLO reports no CPU clock (cpu_hz = 0)");
   }
   sheet.add("board_resets", static_cast<double>(ls.board_resets));
+  if (ls.pacing_samples_per_s > 0) {
+    const nlohmann::json d = {{"rate_hz", ls.pacing_samples_per_s}, {"deadline_ms", ls.overrun_deadline_ms},
+                              {"batch_samples", ls.batch_samples}, {"window_frames", ls.window_frames}};
+    sheet.add("paced_overruns", static_cast<double>(ls.overruns), d);
+    sheet.add("paced_worst_lateness_ms", ls.worst_lateness_ms, d);
+  } else {
+    for (const char* m : {"paced_overruns", "paced_worst_lateness_ms"})
+      sheet.explain_absent(m, "the stream was not paced ([link] paced = false)");
+  }
   const std::uint32_t at_end = in.capture.end_fault_flags.value_or(0);
   const std::uint32_t flags = ls.board_numeric_flags | at_end;
   sheet.add("numeric_fault_flags", static_cast<double>(flags),

@@ -29,6 +29,36 @@ double signal_at(const SignalSpec& s, double t) {
   return 0.0;
 }
 
+// The [dynamics] test signal from start_s on, added to `signal` (one value per record sample).
+// The plan's own checks need the rate, known only now (a replayed record's comes from its file).
+DynamicsTest place_dynamics(const Scenario& sc, double rate_hz, std::vector<double>& signal) {
+  const DynamicsSpec& spec = *sc.dynamics;
+  const std::string where = fmt::format("{}:{}: dynamics", sc.file.string(), spec.line);
+  an::DynamicsPlan plan = spec.plan;
+  plan.rate_hz = rate_hz;
+  DynamicsTest test;
+  try {
+    test.signal = an::make_test_signal(plan);
+  } catch (const std::invalid_argument& e) {
+    // "DynamicsPlan.constant_settle_s = 6: must be shorter than constant_s = 5" -> the scenario's key
+    std::string what = e.what();
+    if (what.rfind("DynamicsPlan.", 0) == 0) what = what.substr(13);
+    throw PhaseError(Phase::source, fmt::format("{}.{} (at {:g} Hz)", where, what, rate_hz));
+  }
+  const double first = std::ceil(spec.start_s * rate_hz - 1e-9);
+  const double n = static_cast<double>(signal.size());
+  if (first + static_cast<double>(test.signal.rate.size()) > n)
+    throw PhaseError(Phase::source,
+                     fmt::format("{}: the test signal runs {:g} s from start_s = {:g} s, to {:g} s, past the record's end "
+                                 "at {:g} s ({} samples at {:g} Hz): add samples or start it earlier",
+                                 where, static_cast<double>(test.signal.rate.size()) / rate_hz, spec.start_s,
+                                 first / rate_hz + static_cast<double>(test.signal.rate.size()) / rate_hz, n / rate_hz,
+                                 signal.size(), rate_hz));
+  test.start = static_cast<std::size_t>(first);
+  for (std::size_t i = 0; i < test.signal.rate.size(); ++i) signal[test.start + i] += test.signal.rate[i];
+  return test;
+}
+
 }  // namespace
 
 double Truth::at(std::size_t k, double rate_hz, double signal) const {
@@ -79,6 +109,7 @@ SourceRecord source_phase(const Scenario& sc) {
   for (const auto& sig : sc.signals)
     for (std::size_t k = 0; k < src.signal.size(); ++k)
       src.signal[k] += signal_at(sig, static_cast<double>(k) / src.rate_hz);
+  if (sc.dynamics) src.dynamics = place_dynamics(sc, src.rate_hz, src.signal);
   src.measured = std::move(drift);
   for (std::size_t k = 0; k < src.measured.size(); ++k) src.measured[k] += src.signal[k];
   return src;

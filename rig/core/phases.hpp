@@ -34,6 +34,7 @@
 #include "drivers/transport.hpp"
 #include "kf_host.hpp"
 #include "rig/analysis/arma.hpp"
+#include "rig/analysis/dynamics.hpp"
 #include "rig/analysis/detrend.hpp"
 #include "rig/core/scenario.hpp"
 #include "rig/db/results_db.hpp"
@@ -71,9 +72,17 @@ struct Truth {
   double at(std::size_t k, double rate_hz, double signal) const;
 };
 
+// The scenario's [dynamics] test signal, placed in the record.
+struct DynamicsTest {
+  std::size_t start = 0;               // record sample of the test signal's sample 0
+  rig::analysis::TestSignal signal;    // its segments count from `start`
+  std::size_t end() const { return start + signal.rate.size(); }
+};
+
 struct SourceRecord {
   std::vector<double> measured;  // what the gyro outputs: drift, bias, trend and the rate signals
-  std::vector<double> signal;    // the rate signals alone (zero where none)
+  std::vector<double> signal;    // the rate signals alone, [[signals]] and [dynamics] (zero where none)
+  std::optional<DynamicsTest> dynamics;
   double rate_hz = 0.0;
   std::string unit;              // the scenario's signal unit
   std::optional<Truth> truth;    // synthesized sources only

@@ -74,6 +74,43 @@ std::string interval_of(const std::vector<rig::db::Metric>& metrics, const std::
   return {};
 }
 
+const rig::db::Metric* metric_named(const std::vector<rig::db::Metric>& metrics, const char* name) {
+  for (const auto& m : metrics)
+    if (m.name == name) return &m;
+  return nullptr;
+}
+
+// The configured filter's dynamics beside Table 2: its closed form, what the board's output showed
+// on the [dynamics] test signal, and what that means for a constant rate.
+std::string dynamics_text(const RunOutcome& o) {
+  const rig::db::Metric* dc = metric_named(o.metrics, "dc_gain_expected");
+  if (!dc) return {};
+  const rig::db::Metric* dc_measured = metric_named(o.metrics, "dc_gain");
+  std::string t = fmt::format("  Dynamics of this filter: closed form of the configured design{}\n",
+                              dc_measured ? ", and measured on the board's output ([dynamics])"
+                                          : " (no [dynamics] test signal: nothing measured)");
+  t += fmt::format("                      {:<15} {:<15} unit\n", "closed form", dc_measured ? "measured" : "");
+  static const char* kRows[][3] = {{"DC gain", "dc_gain_expected", "dc_gain"},
+                                   {"rise 10-90 %", "rise_time_expected_s", "rise_time_s"},
+                                   {"settling 2 %", "settling_time_expected_s", "settling_time_s"},
+                                   {"overshoot", "overshoot_expected", "overshoot"},
+                                   {"group delay (DC)", "group_delay_expected_s", "group_delay_s"},
+                                   {"bandwidth -3 dB", "bandwidth_3db_expected_hz", "bandwidth_3db_hz"}};
+  for (const auto& row : kRows) {
+    const rig::db::Metric* e = metric_named(o.metrics, row[1]);
+    const rig::db::Metric* m = metric_named(o.metrics, row[2]);
+    t += fmt::format("    {:<17} {:<15} {:<15} {}\n", row[0], e ? fmt_value(e->value) : "n/a", m ? fmt_value(m->value) : "",
+                     e ? e->unit : m ? m->unit : "");
+  }
+  if (std::isfinite(dc->value) && std::abs(dc->value - 1.0) > 1e-3)
+    t += fmt::format("  finding: this filter passes a constant rate at {:.4f} of its value: it {}-reads it by {:.1f} %{}\n",
+                     dc->value, dc->value < 1.0 ? "under" : "over", 100.0 * std::abs(1.0 - dc->value),
+                     dc_measured && std::isfinite(dc_measured->value)
+                         ? fmt::format(" (closed form; the board's output: {:.4f})", dc_measured->value)
+                         : std::string(" (closed form)"));
+  return t;
+}
+
 }  // namespace
 
 // ---- database ----
@@ -170,6 +207,7 @@ std::string verdict_text(const RunOutcome& o) {
                      tb.filtered_variance);
     t += fmt::format("    var. ratio   {:<31} {:.4g}\n", "18.06",
                      tb.filtered_variance > 0 ? tb.raw_variance / tb.filtered_variance : NAN);
+    t += dynamics_text(o);
   }
   if (!o.reason.empty()) t += fmt::format("  reason: {}\n", o.reason);
   if (o.status == RunOutcome::Status::Error && o.error_kind != drivers::ErrorKind::none)

@@ -294,6 +294,61 @@ FaultSpec read_faults(TableReader& r) {
   return f;
 }
 
+// [dynamics]: the dynamic test signal (rig/analysis/dynamics.hpp) in physical units. The plan's
+// own checks (make_test_signal: allowances shorter than their segments, frequencies below Nyquist)
+// need the sample rate and run in the source phase; here: types, signs and what needs what.
+DynamicsSpec read_dynamics(TableReader& r) {
+  DynamicsSpec d;
+  auto start = r.number("start_s");
+  if (!start) r.fail(nullptr, "start_s", "required: when the test signal begins (s), after the calibration segment");
+  if (*start < 0) r.fail(r.find("start_s"), "start_s", fmt::format("must be >= 0, got {}", *start));
+  d.start_s = *start;
+  d.line = static_cast<int>(line_of(*r.find("start_s")));
+  auto& p = d.plan;
+  p.lead_in_s = r.positive("lead_in_s", 1.0);
+  auto rate = r.number("constant_rate");
+  if (!rate || *rate == 0.0)
+    r.fail(rate ? r.find("constant_rate") : nullptr, "constant_rate",
+           "required, non-zero: the constant rate the DC gain is measured at (the signal unit)");
+  p.constant_rate = *rate;
+  p.constant_s = r.positive("constant_s", 5.0);
+  p.constant_settle_s = r.non_negative("constant_settle_s", 2.0);
+  p.step_s = r.non_negative("step_s", 0.0);
+  auto step_rate = r.number("step_rate");
+  if (p.step_s > 0 && !step_rate) r.fail(nullptr, "step_rate", "step_s > 0 needs step_rate: the level the step goes to");
+  if (p.step_s == 0 && step_rate) r.fail(r.find("step_rate"), "step_rate", "step_rate needs step_s > 0");
+  p.step_rate = step_rate.value_or(0.0);
+  if (const toml::array* hz = r.array("sine_hz")) {
+    for (const auto& f : *hz) {
+      if (!f.is_number()) r.fail(&f, "sine_hz", "expected an array of frequencies in Hz");
+      const double v = f.is_integer() ? static_cast<double>(f.as_integer()->get()) : f.as_floating_point()->get();
+      if (!(v > 0) || !std::isfinite(v)) r.fail(&f, "sine_hz", fmt::format("a frequency must be > 0 Hz, got {}", v));
+      if (!p.sine_hz.empty() && !(v > p.sine_hz.back()))
+        r.fail(&f, "sine_hz", fmt::format("frequencies must ascend, {} after {}", v, p.sine_hz.back()));
+      p.sine_hz.push_back(v);
+    }
+  }
+  auto amplitude = r.number("sine_amplitude");
+  if (!p.sine_hz.empty() && !amplitude) r.fail(nullptr, "sine_amplitude", "sine_hz needs sine_amplitude (the signal unit)");
+  if (amplitude && !(*amplitude > 0))
+    r.fail(r.find("sine_amplitude"), "sine_amplitude", fmt::format("must be > 0, got {}", *amplitude));
+  p.sine_amplitude = amplitude.value_or(0.0);
+  p.sine_settle_s = r.non_negative("sine_settle_s", 1.0);
+  p.sine_periods = r.positive("sine_periods", 4.0);
+  p.sine_measure_s = r.non_negative("sine_measure_s", 1.0);
+  r.reject_unknown();
+  return d;
+}
+
+// [link] paced / overrun_deadline_ms: stream at the source's sample rate, counting overruns.
+void read_pacing(TableReader& r, LinkSpec& l) {
+  l.paced = r.boolean("paced").value_or(false);
+  if (r.find("overrun_deadline_ms")) {
+    if (!l.paced) r.fail(r.find("overrun_deadline_ms"), "overrun_deadline_ms", "only used with paced = true");
+    l.overrun_deadline_ms = r.positive("overrun_deadline_ms", 0.0);
+  }
+}
+
 LinkSpec read_link(TableReader& r, const fs::path& file) {
   LinkSpec l;
   l.port = r.string("port").value_or("emulator");
@@ -310,6 +365,7 @@ LinkSpec read_link(TableReader& r, const fs::path& file) {
       l.emulator_args.push_back(a.as_string()->get());
     }
   }
+  read_pacing(r, l);
   if (const toml::table* t = r.table("faults")) {
     TableReader fr(*t, r.qualified("faults"), file);
     l.faults = read_faults(fr);
@@ -401,6 +457,7 @@ std::vector<Criterion> read_acceptance(TableReader& ar, std::vector<std::string>
   for (const auto& retired : retired_acceptance_keys()) {
     const std::string key(retired.key);
     if (const toml::node* n = ar.find(key)) {
+      if (!retired.still_loads) ar.fail(n, key, std::string(retired.note));
       if (!n->is_integer() && !n->is_floating_point()) ar.fail(n, key, "expected a number");
       notes.push_back(fmt::format("{}:{}: acceptance.{}: {}", file.string(), line_of(*n), key, retired.note));
     }
@@ -445,6 +502,11 @@ Scenario parse_scenario(const std::string& text, const fs::path& file, const fs:
       TableReader gr(*t.as_table(), fmt::format("signals[{}]", i++), file);
       s.signals.push_back(read_signal(gr));
     }
+  }
+
+  if (const toml::table* dyn = r.table("dynamics")) {
+    TableReader dr(*dyn, "dynamics", file);
+    s.dynamics = read_dynamics(dr);
   }
 
   const toml::table* filter = r.table("filter");

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "rig/analysis/dynamics.hpp"
 #include "rig/core/metric_registry.hpp"
 
 namespace rig::core {
@@ -20,6 +21,16 @@ struct SignalSpec {
   double duration_s = 0.0;    // ramp: how long it rises (then holds); step/sine: 0 = until the end
   double amplitude = 0.0;     // step height, ramp final value, sine amplitude (the signal unit)
   double frequency_hz = 0.0;  // sine only
+};
+
+// [dynamics]: a dynamic test signal in physical units (rig/analysis/dynamics.hpp: lead-in, a
+// constant rate, a step, a stepped sine), added to the drift from start_s on. The score phase
+// measures the dynamic figures on the board's output and sets them beside the closed form of the
+// configured filter. plan.rate_hz is the source's rate (set by the source phase).
+struct DynamicsSpec {
+  double start_s = 0.0;
+  rig::analysis::DynamicsPlan plan;
+  int line = 0;  // of start_s, for messages
 };
 
 struct SourceSpec {
@@ -93,6 +104,11 @@ struct LinkSpec {
   int run_timeout_s = 0;              // whole stream; 0 = derived from the sample count
   std::vector<std::string> emulator_args;
   std::optional<FaultSpec> faults;
+  // Paced: batches leave no earlier than their samples would arrive from the gyro at the source's
+  // rate, and replies later than overrun_deadline_ms after that count as overruns (0: the
+  // window's span, drivers SessionOptions).
+  bool paced = false;
+  double overrun_deadline_ms = 0.0;
 };
 
 // A limit on one metric: (metric, comparator, limits). The keys that limit one metric (e.g.
@@ -114,6 +130,7 @@ struct Scenario {
   std::string sha256;                 // of content
   SourceSpec source;
   std::vector<SignalSpec> signals;
+  std::optional<DynamicsSpec> dynamics;
   FilterSpec filter;
   LinkSpec link;
   CalibrationSpec calibration;

@@ -105,42 +105,4 @@ Deviation deviation(std::span<const double> a, std::span<const double> b) {
   return d;
 }
 
-Tracking tracking(std::span<const double> truth, std::span<const double> response, double rate_hz,
-                  std::size_t max_lag) {
-  require_same(truth, response, "tracking");
-  if (!(rate_hz > 0)) throw std::invalid_argument("tracking: rate must be > 0");
-  Tracking t;
-  // Score from the first sample where the signal is non-zero.
-  std::size_t first = 0;
-  while (first < truth.size() && truth[first] == 0.0) ++first;
-  if (first + max_lag + 2 >= truth.size()) throw std::invalid_argument("tracking: no rate signal in the record");
-  const std::size_t n = truth.size();
-  // Delay: lag L maximising sum truth[k - L] * response[k] (both about their means over the window).
-  double best = -INFINITY;
-  std::size_t best_lag = 0;
-  const double mt = mean_of(truth.subspan(first));
-  const double mr = mean_of(response.subspan(first));
-  for (std::size_t lag = 0; lag <= max_lag; ++lag) {
-    long double c = 0;
-    for (std::size_t k = first + lag; k < n; ++k) c += (truth[k - lag] - mt) * (response[k] - mr);
-    const double cc = static_cast<double>(c / static_cast<long double>(n - first - lag));
-    if (cc > best) {
-      best = cc;
-      best_lag = lag;
-    }
-  }
-  t.delay_s = static_cast<double>(best_lag) / rate_hz;
-  long double sxy = 0, sxx = 0, se = 0;
-  for (std::size_t k = first + best_lag; k < n; ++k) {
-    const double x = truth[k - best_lag];
-    sxy += static_cast<long double>(x) * response[k];
-    sxx += static_cast<long double>(x) * x;
-  }
-  t.gain = sxx > 0 ? static_cast<double>(sxy / sxx) : 0.0;
-  for (std::size_t k = first; k < n; ++k) se += (response[k] - truth[k]) * (response[k] - truth[k]);
-  t.samples = n - first;
-  t.rms_error = std::sqrt(static_cast<double>(se / static_cast<long double>(t.samples)));
-  return t;
-}
-
 }  // namespace rig::core

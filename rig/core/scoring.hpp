@@ -1,5 +1,5 @@
 // Scoring kernels: the paper's figures (variance reduction, mean preservation, the Table 2
-// "covariance"), agreement with the host reference, rate-signal tracking, and confidence
+// "covariance"), agreement with the host reference, and confidence
 // intervals that respect the series' autocorrelation. Pure functions over spans; no I/O.
 // Every metric's name, unit and formula: docs/metrics.md.
 #pragma once
@@ -46,18 +46,5 @@ struct Deviation {
 };
 // |a - b| statistics (board minus reference).
 Deviation deviation(std::span<const double> a, std::span<const double> b);
-
-// Rate-signal tracking. `truth` is the rate signal added to the drift (no bias, no drift);
-// `response` is the filter output minus the source's bias and trend (filtered drift residue stays
-// in it and counts as error). Scored from the first sample where truth is non-zero.
-struct Tracking {
-  double rms_error = 0.0;    // RMS(response - truth), the signal unit
-  double delay_s = 0.0;      // lag maximising the cross-correlation of response with truth
-  double gain = 0.0;         // least-squares gain of response on truth delayed by delay_s
-  std::size_t samples = 0;   // samples scored
-};
-// Lags 0..max_lag samples are searched.
-Tracking tracking(std::span<const double> truth, std::span<const double> response, double rate_hz,
-                  std::size_t max_lag);
 
 }  // namespace rig::core

@@ -52,8 +52,13 @@ TEST(MetricRegistry, NamesAndKeysAreUniqueAndFollowTheSuffixRule) {
     for (const auto& k : m.keys) {
       EXPECT_TRUE(keys.insert(k.key).second) << "duplicate key " << k.key;
       switch (k.bound) {
-        case Bound::lower: EXPECT_TRUE(ends_with(k.key, "_min")) << k.key; break;
-        case Bound::upper: EXPECT_TRUE(ends_with(k.key, "_max") || ends_with(k.key, "_max_s")) << k.key; break;
+        // A limit in a unit other than the metric's name says names it: _max_s, _min_hz, _max_deg, _max_ms.
+        case Bound::lower: EXPECT_TRUE(ends_with(k.key, "_min") || ends_with(k.key, "_min_hz")) << k.key; break;
+        case Bound::upper:
+          EXPECT_TRUE(ends_with(k.key, "_max") || ends_with(k.key, "_max_s") || ends_with(k.key, "_max_hz") ||
+                      ends_with(k.key, "_max_deg") || ends_with(k.key, "_max_ms"))
+              << k.key;
+          break;
         case Bound::equal: EXPECT_TRUE(ends_with(k.key, "_equals")) << k.key; ++equal; break;
       }
     }
@@ -101,22 +106,22 @@ TEST(MetricRegistry, SheetRefusesUnregisteredAndConvertsUnits) {
 
 TEST(MetricRegistry, VerdictsOfEveryComparator) {
   MetricSheet sheet("deg/s");
-  sheet.add("tracking_gain", 0.988278);
+  sheet.add("dc_gain", 0.988278);
   sheet.add("variance_reduction", 10.5);
   sheet.add("numeric_fault_flags", 0.0);
   sheet.add("board_resets", 1.0);
   sheet.not_measured("convergence_samples", "not claimed: the board differs from its model");
 
-  auto within = judge(crit("tracking_gain", Comparator::within, 0.995, 1.1), sheet);
+  auto within = judge(crit("dc_gain", Comparator::within, 0.995, 1.1), sheet);
   EXPECT_FALSE(within.pass);  // one side fails: the criterion fails
   EXPECT_EQ(within.limit_text(), "within [0.995, 1.1]");
-  EXPECT_EQ(failure_text(within, sheet), "tracking_gain = 0.988278, limit within [0.995, 1.1]");
-  within = judge(crit("tracking_gain", Comparator::within, 0.9, 1.1), sheet);
+  EXPECT_EQ(failure_text(within, sheet), "dc_gain = 0.988278, limit within [0.995, 1.1]");
+  within = judge(crit("dc_gain", Comparator::within, 0.9, 1.1), sheet);
   EXPECT_TRUE(within.pass);
-  EXPECT_FALSE(within.marginal);  // 0.088 from the lower edge, band 0.2, marginal band 0.02
-  within = judge(crit("tracking_gain", Comparator::within, 0.98, 1.1), sheet);
+  EXPECT_FALSE(within.marginal);  // 0.088 from the lower edge, band 0.2, marginal band 1 %: 0.002
+  within = judge(crit("dc_gain", Comparator::within, 0.988, 1.1), sheet);
   EXPECT_TRUE(within.pass);
-  EXPECT_TRUE(within.marginal);  // 0.008 from the edge < 10 % of 0.12
+  EXPECT_TRUE(within.marginal);  // 0.000278 from the edge < 1 % of 0.112
 
   auto at_least = judge(crit("variance_reduction", Comparator::at_least, 10.0, 0.0), sheet);
   EXPECT_TRUE(at_least.pass);
@@ -133,10 +138,10 @@ TEST(MetricRegistry, VerdictsOfEveryComparator) {
   EXPECT_FALSE(missing.pass);
   EXPECT_EQ(failure_text(missing, sheet),
             "convergence_samples was not measured (limit <= 500): not claimed: the board differs from its model");
-  sheet.explain_absent("tracking_error_rms", "the scenario has no rate signal in the record");
-  auto absent = judge(crit("tracking_error_rms", Comparator::at_most, 0.0, 0.01), sheet);
+  sheet.explain_absent("dc_gain_error", "the scenario states no [dynamics] test signal");
+  auto absent = judge(crit("dc_gain_error", Comparator::at_most, 0.0, 0.01), sheet);
   EXPECT_FALSE(absent.pass);
-  EXPECT_NE(failure_text(absent, sheet).find("no rate signal"), std::string::npos);
+  EXPECT_NE(failure_text(absent, sheet).find("no [dynamics] test signal"), std::string::npos);
 }
 
 TEST(MetricRegistry, DocsMetricsMdIsTheRegistry) {

@@ -156,9 +156,9 @@ TEST_F(RunCli, FailedCriterionExitsOneAndSaysWhich) {
 TEST_F(RunCli, TwoSidedCriterionFailingOneSideFailsEverywhere) {
   fs::path p = dir_ / "gain.toml";
   std::ofstream(p) << "name = \"gain\"\n[source]\nkind = \"synth\"\nmodel = \"paper\"\nsamples = 4000\nseed = 7\n"
-                      "bias = 2.4899\n[[signals]]\nkind = \"step\"\nstart_s = 12.0\namplitude = 0.05\n"
+                      "bias = 2.4899\n[dynamics]\nstart_s = 10.0\nconstant_rate = 30.0\n"
                       "[filter]\nform = \"paper\"\nmodel = \"paper\"\nr_over_q = 1.0\n"
-                      "[acceptance]\ntracking_gain_min = 0.995\ntracking_gain_max = 1.1\nreference_deviation_max = 1e-5\n";
+                      "[acceptance]\ndc_gain_min = 0.995\ndc_gain_max = 1.1\nmodelled_mismatch_max = 0\n";
   Cmd r = run(rig("run " + p.string() + " --db " + db_ + " 2>&1"));
   ASSERT_EQ(r.code, 1) << r.out;
   EXPECT_NE(r.out.find("FAILED  gain"), std::string::npos) << r.out;
@@ -169,11 +169,11 @@ TEST_F(RunCli, TwoSidedCriterionFailingOneSideFailsEverywhere) {
     auto db = rig::db::ResultsDb::open(db_);
     const auto criteria = db.get_criteria(1);
     ASSERT_EQ(criteria.size(), 2u);
-    const auto& gain = criteria[0].metric == "tracking_gain" ? criteria[0] : criteria[1];
+    const auto& gain = criteria[0].metric == "dc_gain" ? criteria[0] : criteria[1];
     EXPECT_EQ(gain.comparison, "within");
     EXPECT_FALSE(gain.pass);
-    EXPECT_LT(gain.value, 0.995);
-    EXPECT_EQ(gain.keys, "tracking_gain_min, tracking_gain_max");
+    EXPECT_NEAR(gain.value, 0.98828, 1e-4);  // the paper form at R/Q = 1 (docs/filter.md)
+    EXPECT_EQ(gain.keys, "dc_gain_min, dc_gain_max");
     EXPECT_EQ(db.get_run(1)->status, rig::db::RunStatus::kFailed);
   }
   Cmd show = run(std::string(RIG_BINARY) + " show 1 --db " + db_);
@@ -197,7 +197,7 @@ TEST_F(RunCli, SignalInsideTheCalibrationSegmentIsAnError) {
   std::ofstream(p) << "name = \"early\"\n[source]\nkind = \"synth\"\nsamples = 4000\nseed = 7\n"
                       "[[signals]]\nkind = \"step\"\nstart_s = 5.0\namplitude = 0.05\n"
                       "[filter]\nform = \"paper\"\nmodel = \"paper\"\nr_over_q = 1.0\n"
-                      "[acceptance]\ntracking_gain_min = 0.9\n";
+                      "[acceptance]\nvariance_reduction_min = 1.5\n";
   Cmd r = run(rig("run " + p.string() + " --db " + db_ + " 2>&1"));
   EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_NE(r.out.find("calibrate: "), std::string::npos) << r.out;

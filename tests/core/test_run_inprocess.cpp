@@ -227,19 +227,100 @@ TEST_F(InProcess, LinkFailureRecordsPhaseAndErrorKind) {
   EXPECT_EQ(stored->port, "/dev/ttyTEST");
 }
 
-TEST_F(InProcess, ConsoleShowsUnitsSplitAndVerdicts) {
+// A test signal of a gyro's size through the paper's published filter (model = "paper": phi =
+// (1.023, -0.042), R/Q = 100), 8000 samples. Its closed form is checked against scipy in
+// docs/filter.md ("Dynamic response": DC gain 0.82127, rise 0.20472 s, settling 0.35446 s, LF group
+// delay 0.08826 s, bandwidth 1.7108 Hz).
+std::string dynamics_text(const std::string& acceptance) {
+  return "name = \"dyn\"\n[source]\nkind = \"synth\"\nmodel = \"paper\"\nsamples = 8000\nseed = 11\nbias = 2.4899\n"
+         "[dynamics]\nstart_s = 17.0\nconstant_rate = 30.0\nconstant_s = 5.0\nconstant_settle_s = 2.0\n"
+         "step_rate = 80.0\nstep_s = 5.0\nsine_amplitude = 10.0\nsine_hz = [0.5, 1.0, 1.59, 2.0, 2.52, 4.0]\n"
+         "sine_settle_s = 2.0\n[filter]\nform = \"paper\"\nmodel = \"paper\"\nr_over_q = 100.0\n[acceptance]\n" +
+         acceptance;
+}
+
+const char* kDynamicsCriteria =
+    "dc_gain_error_max = 1e-3\nrise_time_error_max_s = 0.005\nsettling_time_error_max_s = 0.005\n"
+    "group_delay_error_max_s = 0.005\nsine_gain_error_max = 1e-3\nsine_phase_error_max_deg = 0.5\n"
+    "variance_reduction_min = 10\n";
+
+TEST_F(InProcess, ConsoleShowsUnitsSplitVerdictsAndTheFilterDynamics) {
   BoardInProcess board;
-  RunOutcome o = run(scenario_text("tracking_gain_min = 0.9\ntracking_gain_max = 1.1\nvariance_reduction_min = 10\n",
-                                   "[[signals]]\nkind = \"step\"\nstart_s = 40.0\namplitude = 0.05\n"),
-                     board);
+  RunOutcome o = run(dynamics_text("dc_gain_min = 0.9\ndc_gain_max = 1.1\nvariance_reduction_min = 10\n"), board);
   // R/Q = 100 under-reads a constant rate (DC gain 0.82): the gain criterion says so.
   ASSERT_EQ(o.status, RunOutcome::Status::Failed) << o.reason;
-  EXPECT_LT(criterion(o, "tracking_gain")->value, 0.9);
+  EXPECT_NEAR(criterion(o, "dc_gain")->value, 0.82127, 1e-4);
   const std::string text = rig::core::verdict_text(o);
-  EXPECT_NE(text.find("FAILED  inproc"), std::string::npos) << text;
-  EXPECT_NE(text.find("held out: calibration samples 0-1199 (12 s, fraction 0.2 (default))"), std::string::npos) << text;
+  EXPECT_NE(text.find("FAILED  dyn"), std::string::npos) << text;
+  EXPECT_NE(text.find("held out: calibration samples 0-1599 (16 s, fraction 0.2 (default))"), std::string::npos) << text;
   EXPECT_NE(text.find("within [0.9, 1.1]"), std::string::npos) << text;
   EXPECT_NE(text.find("1 of 2 criteria passed"), std::string::npos) << text;
   EXPECT_NE(text.find("(deg/s)^2"), std::string::npos) << "Table 2 or criteria without units";
   EXPECT_EQ(text.find("units"), std::string::npos) << text;
+  // The dynamics beside Table 2, and the finding of issue #9 in numbers.
+  EXPECT_NE(text.find("DC gain           0.821"), std::string::npos) << text;
+  EXPECT_NE(text.find("finding: this filter passes a constant rate at 0.8213 of its value: it under-reads it by 17.9 %"),
+            std::string::npos)
+      << text;
+}
+
+// Issue #9 item 4 through the whole run: the board's output against the closed form of the
+// design it was sent, every figure within the stated tolerances, and the closed form itself equal
+// to scipy's figures for the same design.
+TEST_F(InProcess, DynamicFiguresAgreeWithTheClosedFormOfTheConfiguredFilter) {
+  BoardInProcess board;
+  RunOutcome o = run(dynamics_text(kDynamicsCriteria), board);
+  ASSERT_EQ(o.status, RunOutcome::Status::Passed) << o.reason;
+  auto value = [&](const char* name) {
+    const auto* m = metric(o, name);
+    EXPECT_TRUE(m) << name;
+    return m ? m->value : NAN;
+  };
+  EXPECT_NEAR(value("dc_gain_expected"), 0.82127, 1e-5);
+  EXPECT_NEAR(value("rise_time_expected_s"), 0.20472, 1e-5);
+  EXPECT_NEAR(value("settling_time_expected_s"), 0.35446, 1e-5);
+  EXPECT_EQ(value("overshoot_expected"), 0.0);
+  EXPECT_NEAR(value("group_delay_expected_s"), 0.08826, 1e-5);
+  EXPECT_NEAR(value("bandwidth_3db_expected_hz"), 1.7108, 1e-4);
+  EXPECT_LT(value("dc_gain_error"), 1e-3);
+  EXPECT_LT(value("dc_gain_error"), 1e-5);  // measured: a few 1e-7 (drift 6.6e-4 deg/s against 30 deg/s)
+  for (const char* t : {"rise_time_error_s", "settling_time_error_s", "group_delay_error_s"})
+    EXPECT_LT(value(t), 0.001 * 0.01) << t;  // a thousandth of a sample
+  EXPECT_LT(value("sine_gain_error"), 1e-4);
+  EXPECT_LT(value("sine_phase_error_deg"), 0.01);
+  // The grid's bandwidth against the same interpolation of the closed form's gains: only the
+  // board's noise between them; against the exact value, the third-octave grid's 0.7 %.
+  const auto* bw = metric(o, "bandwidth_3db_hz");
+  ASSERT_TRUE(bw);
+  EXPECT_NEAR(bw->value, bw->detail["grid_expected_hz"].get<double>(), 1e-4);
+  EXPECT_NEAR(bw->value / value("bandwidth_3db_expected_hz"), 1.0, 0.03);
+  // Per-frequency detail and the step response, for reports.
+  const auto& f = metric(o, "sine_gain_error")->detail["frequencies"];
+  ASSERT_EQ(f.size(), 6u);
+  EXPECT_DOUBLE_EQ(f[3]["f_hz"].get<double>(), 2.0);
+  EXPECT_LT(f[3]["gain"].get<double>(), f[0]["gain"].get<double>());
+  const auto& step = metric(o, "rise_time_s")->detail["step_response"];
+  ASSERT_EQ(step["t_s"].size(), step["measured"].size());
+  EXPECT_DOUBLE_EQ(step["t_s"][0].get<double>(), -0.01);
+  EXPECT_NEAR(step["measured"][1].get<double>(), step["expected"][1].get<double>(), 1e-4);
+  EXPECT_EQ(metric(o, "dc_gain")->detail["allowance_covers_transient"], true);
+}
+
+// The `stale` defect (each output the previous sample's) through the same run: exactly one sample
+// period more group delay and settling, the rise unchanged, a phase lag of 360 f T_s degrees more.
+TEST_F(InProcess, StaleBoardReadsOneSampleLater) {
+  vc33::BoardOptions options;
+  vc33::add_defect(options.defects, "stale");
+  BoardInProcess board(options);
+  RunOutcome o = run(dynamics_text(kDynamicsCriteria), board);
+  ASSERT_EQ(o.status, RunOutcome::Status::Failed) << o.reason;
+  auto signed_error = [&](const char* name) { return metric(o, name)->detail["signed"].get<double>(); };
+  EXPECT_NEAR(signed_error("group_delay_error_s"), 0.01, 1e-4);
+  EXPECT_NEAR(signed_error("settling_time_error_s"), 0.01, 1e-4);
+  EXPECT_NEAR(signed_error("rise_time_error_s"), 0.0, 1e-4);
+  EXPECT_FALSE(criterion(o, "group_delay_error_s")->pass);
+  EXPECT_FALSE(criterion(o, "settling_time_error_s")->pass);
+  EXPECT_TRUE(criterion(o, "rise_time_error_s")->pass);
+  EXPECT_TRUE(criterion(o, "dc_gain_error")->pass);  // a delay does not change a constant
+  EXPECT_NEAR(metric(o, "sine_phase_error_deg")->value, 360.0 * 4.0 * 0.01, 0.01);  // worst at 4 Hz
 }

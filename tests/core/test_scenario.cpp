@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <set>
 #include <string>
 
 #include "rig/core/metric_registry.hpp"
@@ -58,6 +59,22 @@ TEST(Scenario, ShippedScenariosAllLoad) {
     ++count;
   }
   EXPECT_EQ(count, 5);
+  // The board-acceptance set: each file judges noise, dynamics, conformance and health at once.
+  int acceptance = 0;
+  for (const auto& e : fs::directory_iterator(fs::path(RIG_SOURCE_DIR) / "scenarios/acceptance")) {
+    if (e.path().extension() != ".toml") continue;
+    Scenario s = rig::core::load_scenario(e.path());
+    EXPECT_EQ(s.name, e.path().stem().string());
+    EXPECT_TRUE(s.dynamics.has_value()) << s.name;
+    std::set<std::string> groups;
+    for (const auto& c : s.acceptance) groups.insert(std::string(rig::core::to_string(rig::core::find_metric(c.metric)->group)));
+    for (const char* g : {"noise", "dynamics", "conformance", "health"}) EXPECT_TRUE(groups.count(g)) << s.name << ": " << g;
+    bool bit_exact = false;
+    for (const auto& c : s.acceptance) bit_exact |= c.metric == "modelled_mismatch" && c.upper == 0.0;
+    EXPECT_TRUE(bit_exact) << s.name;
+    ++acceptance;
+  }
+  EXPECT_EQ(acceptance, 2);
 }
 
 TEST(Scenario, PaperScenarioStatesThePapersCriteria) {
@@ -85,6 +102,12 @@ TEST(Scenario, LinkFaultsSharesPapersSourceAndFilter) {
   EXPECT_EQ(a.filter.r_over_q, b.filter.r_over_q);
   EXPECT_EQ(a.filter.form, b.filter.form);
   EXPECT_EQ(a.filter.model, b.filter.model);
+  // the same test signal too: the capture must be paper's, bit for bit
+  ASSERT_TRUE(a.dynamics && b.dynamics);
+  EXPECT_EQ(a.dynamics->start_s, b.dynamics->start_s);
+  EXPECT_EQ(a.dynamics->plan.constant_rate, b.dynamics->plan.constant_rate);
+  EXPECT_EQ(a.dynamics->plan.step_rate, b.dynamics->plan.step_rate);
+  EXPECT_EQ(a.dynamics->plan.sine_hz, b.dynamics->plan.sine_hz);
   ASSERT_TRUE(b.link.faults.has_value());
   EXPECT_DOUBLE_EQ(b.link.faults->corrupt, 0.01);
 }
@@ -141,18 +164,81 @@ TEST(Scenario, SharedPrefixResolvesReplayPath) {
 }
 
 TEST(Scenario, TwoSidedLimitsAreOneWithinCriterion) {
-  Scenario s = parse_scenario(with("variance_reduction_min = 2.0", "tracking_gain_max = 1.1\ntracking_gain_min = 0.995"),
-                              "t.toml");
+  Scenario s = parse_scenario(with("variance_reduction_min = 2.0", "dc_gain_max = 1.1\ndc_gain_min = 0.995"), "t.toml");
   ASSERT_EQ(s.acceptance.size(), 1u);
   const auto& c = s.acceptance[0];
-  EXPECT_EQ(c.metric, "tracking_gain");
+  EXPECT_EQ(c.metric, "dc_gain");
   EXPECT_EQ(c.comparator, rig::core::Comparator::within);
   EXPECT_DOUBLE_EQ(c.lower, 0.995);
   EXPECT_DOUBLE_EQ(c.upper, 1.1);
-  EXPECT_EQ(c.keys, (std::vector<std::string>{"tracking_gain_min", "tracking_gain_max"}));
+  EXPECT_EQ(c.keys, (std::vector<std::string>{"dc_gain_min", "dc_gain_max"}));
   EXPECT_EQ(rig::core::limit_text(c), "within [0.995, 1.1]");
-  expect_error(with("variance_reduction_min = 2.0", "tracking_gain_min = 1.2\ntracking_gain_max = 1.1"),
-               {"acceptance.tracking_gain_max", "below the lower limit 1.2"});
+  expect_error(with("variance_reduction_min = 2.0", "dc_gain_min = 1.2\ndc_gain_max = 1.1"),
+               {"acceptance.dc_gain_max", "below the lower limit 1.2"});
+}
+
+// The tracking figures are gone (their delay read 0 on every run): a scenario that relied on them
+// must say what it wants now, not lose the criterion behind a note.
+TEST(Scenario, RetiredTrackingKeysAreLoadErrorsNamingTheReplacements) {
+  for (const char* key : {"tracking_error_max", "tracking_delay_max_s", "tracking_gain_min", "tracking_gain_max"})
+    expect_error(std::string(kValid) + key + " = 1.0\n",
+                 {(std::string("bad.toml:12: acceptance.") + key).c_str(), "retired", "[dynamics]", "dc_gain_min",
+                  "group_delay_error_max_s"});
+}
+
+TEST(Scenario, DynamicsTestSignalInPhysicalUnits) {
+  const std::string dyn = std::string(kValid) +
+                          "[dynamics]\nstart_s = 70\nconstant_rate = 30.0\nstep_rate = 80\nstep_s = 5\n"
+                          "sine_amplitude = 10\nsine_hz = [0.5, 1, 2.52]\n";
+  Scenario s = parse_scenario(dyn, "t.toml");
+  ASSERT_TRUE(s.dynamics.has_value());
+  EXPECT_DOUBLE_EQ(s.dynamics->start_s, 70.0);
+  EXPECT_EQ(s.dynamics->line, 13);
+  const auto& p = s.dynamics->plan;
+  EXPECT_DOUBLE_EQ(p.constant_rate, 30.0);
+  EXPECT_DOUBLE_EQ(p.step_rate, 80.0);
+  EXPECT_DOUBLE_EQ(p.step_s, 5.0);
+  EXPECT_EQ(p.sine_hz, (std::vector<double>{0.5, 1.0, 2.52}));
+  // the documented defaults (docs/scenarios.md)
+  EXPECT_DOUBLE_EQ(p.lead_in_s, 1.0);
+  EXPECT_DOUBLE_EQ(p.constant_s, 5.0);
+  EXPECT_DOUBLE_EQ(p.constant_settle_s, 2.0);
+  EXPECT_DOUBLE_EQ(p.sine_settle_s, 1.0);
+  EXPECT_DOUBLE_EQ(p.sine_periods, 4.0);
+  EXPECT_DOUBLE_EQ(p.sine_measure_s, 1.0);
+  EXPECT_FALSE(parse_scenario(kValid, "t.toml").dynamics.has_value());
+
+  const std::string base = std::string(kValid) + "[dynamics]\n";
+  expect_error(base + "constant_rate = 30\n", {"dynamics.start_s", "required"});
+  expect_error(base + "start_s = 70\n", {"dynamics.constant_rate", "required, non-zero"});
+  expect_error(base + "start_s = 70\nconstant_rate = 0\n", {"bad.toml:14: dynamics.constant_rate", "non-zero"});
+  expect_error(base + "start_s = -1\nconstant_rate = 30\n", {"dynamics.start_s", ">= 0"});
+  expect_error(base + "start_s = 70\nconstant_rate = 30\nstep_s = 5\n", {"dynamics.step_rate", "step_s > 0 needs"});
+  expect_error(base + "start_s = 70\nconstant_rate = 30\nstep_rate = 5\n", {"dynamics.step_rate", "needs step_s > 0"});
+  expect_error(base + "start_s = 70\nconstant_rate = 30\nsine_hz = [1, 2]\n", {"dynamics.sine_amplitude", "sine_hz needs"});
+  expect_error(base + "start_s = 70\nconstant_rate = 30\nsine_amplitude = 10\nsine_hz = [2, 1]\n",
+               {"dynamics.sine_hz", "ascend"});
+  expect_error(base + "start_s = 70\nconstant_rate = 30\nsine_amplitude = 10\nsine_hz = [1, \"2\"]\n",
+               {"dynamics.sine_hz", "array of frequencies"});
+  expect_error(base + "start_s = 70\nconstant_rate = 30\nsine_amplitude = 10\nsine_hz = [0, 1]\n",
+               {"dynamics.sine_hz", "> 0 Hz"});
+  expect_error(base + "start_s = 70\nconstant_rate = 30\nconstant_s = 0\n", {"dynamics.constant_s", "> 0"});
+  expect_error(base + "start_s = 70\nconstant_rate = 30\nsine_periods = 0\n", {"dynamics.sine_periods", "> 0"});
+  expect_error(base + "start_s = 70\nconstant_rate = 30\nconstnat_s = 4\n", {"dynamics.constnat_s", "unknown key"});
+}
+
+TEST(Scenario, PacedLinkAndItsDeadline) {
+  Scenario s = parse_scenario(std::string(kValid) + "[link]\npaced = true\noverrun_deadline_ms = 50\n", "t.toml");
+  EXPECT_TRUE(s.link.paced);
+  EXPECT_DOUBLE_EQ(s.link.overrun_deadline_ms, 50.0);
+  Scenario d = parse_scenario(kValid, "t.toml");
+  EXPECT_FALSE(d.link.paced);
+  EXPECT_DOUBLE_EQ(d.link.overrun_deadline_ms, 0.0);  // the drivers' default: the window's span
+  expect_error(std::string(kValid) + "[link]\noverrun_deadline_ms = 50\n",
+               {"link.overrun_deadline_ms", "only used with paced = true"});
+  expect_error(std::string(kValid) + "[link]\npaced = true\noverrun_deadline_ms = 0\n",
+               {"link.overrun_deadline_ms", "> 0"});
+  expect_error(std::string(kValid) + "[link]\npaced = 1\n", {"link.paced", "true or false"});
 }
 
 TEST(Scenario, EqualityCriterionStandsAlone) {

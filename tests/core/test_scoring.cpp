@@ -1,5 +1,5 @@
 // Scoring kernels against closed forms: white noise through known linear filters, hand-computed
-// deviations, a delayed and scaled copy for tracking.
+// deviations.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -79,17 +79,6 @@ TEST(Scoring, DeviationHandComputed) {
   EXPECT_DOUBLE_EQ(d.max_abs, 1.0);
   EXPECT_EQ(d.worst_index, 2u);
   EXPECT_DOUBLE_EQ(d.rms, std::sqrt((0.25 + 1.0) / 3.0));
-}
-
-TEST(Scoring, TrackingFindsDelayAndGainOfAScaledDelayedCopy) {
-  const std::size_t n = 5000, lag = 7;
-  std::vector<double> truth(n, 0.0), resp(n, 0.0);
-  for (std::size_t k = 1000; k < n; ++k) truth[k] = std::sin(2 * M_PI * 0.01 * static_cast<double>(k));
-  for (std::size_t k = lag; k < n; ++k) resp[k] = 0.8 * truth[k - lag];
-  Tracking t = tracking(truth, resp, 100.0, 50);
-  EXPECT_DOUBLE_EQ(t.delay_s, 0.07);
-  EXPECT_NEAR(t.gain, 0.8, 1e-12);
-  EXPECT_EQ(t.samples, n - 1000);
 }
 
 TEST(Scoring, RejectsMismatchedAndShortSeries) {
