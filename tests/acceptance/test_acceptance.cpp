@@ -1,0 +1,236 @@
+// `rig run scenarios/acceptance/` as a signer runs it, against every defective board `vc33-emu
+// --defect` models and both bad designs: the real rig binary, real emulator processes, a real
+// SQLite file. What must happen is read from docs/emulator.md's acceptance matrix (one row per case,
+// one column per scenario): the good board passes everything; every other case exits 1 (FAILED, not
+// an error), and in each scenario every criterion its cell names FAILS and exactly N of M fail. The
+// verdicts come from the stored criteria rows (`rig show RUN --json`), not from the console text.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <regex>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Cmd {
+  int code = -1;
+  std::string out;
+};
+
+Cmd run(const std::string& cmd) {
+  Cmd r;
+  FILE* p = ::popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
+  const int st = ::pclose(p);
+  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return r;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream f(p);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+const fs::path kSet = fs::path(RIG_SOURCE_DIR) / "scenarios/acceptance";
+
+// One cell: what a scenario of the set says about one case.
+struct Expectation {
+  bool passes = false;
+  std::vector<std::string> named;  // criteria that must fail (the ones that catch the case)
+  int failing = 0, total = 0;      // exactly `failing` of its `total` criteria fail
+};
+
+struct Row {
+  std::string name;  // "good board", "stale", "over-smoothing", ...
+  std::string how;   // "--port '...'" or "r_over_q = 1e6"
+  std::map<std::string, Expectation> by_scenario;
+};
+
+std::vector<std::string> cells(const std::string& line) {
+  std::vector<std::string> out;
+  std::string cell;
+  for (std::size_t i = 1; i < line.size(); ++i) {
+    if (line[i] == '|') {
+      const auto b = cell.find_first_not_of(' '), e = cell.find_last_not_of(' ');
+      out.push_back(b == std::string::npos ? std::string() : cell.substr(b, e - b + 1));
+      cell.clear();
+    } else {
+      cell += line[i];
+    }
+  }
+  return out;
+}
+
+std::string unquote(std::string s) {
+  s.erase(std::remove(s.begin(), s.end(), '`'), s.end());
+  return s;
+}
+
+Expectation parse_cell(const std::string& cell) {
+  Expectation e;
+  std::smatch m;
+  static const std::regex count(R"(\((\d+) of (\d+)( fail)?\)\s*$)");
+  if (!std::regex_search(cell, m, count)) throw std::runtime_error("matrix cell without '(N of M ...)': " + cell);
+  e.passes = cell.rfind("passes", 0) == 0;
+  e.total = std::stoi(m[2]);
+  e.failing = e.passes ? 0 : std::stoi(m[1]);
+  if (e.passes && std::stoi(m[1]) != e.total) throw std::runtime_error("'passes' with a count short of all: " + cell);
+  static const std::regex name(R"(`([a-z0-9_]+)`)");
+  for (auto it = std::sregex_iterator(cell.begin(), cell.end(), name); it != std::sregex_iterator(); ++it)
+    e.named.push_back((*it)[1]);
+  if (!e.passes && e.named.empty()) throw std::runtime_error("a failing cell names no criterion: " + cell);
+  return e;
+}
+
+// The table between the BEGIN/END ACCEPTANCE MATRIX markers of docs/emulator.md.
+std::vector<Row> read_matrix() {
+  const std::string doc = slurp(fs::path(RIG_SOURCE_DIR) / "docs/emulator.md");
+  const auto begin = doc.find("<!-- BEGIN ACCEPTANCE MATRIX");
+  const auto end = doc.find("<!-- END ACCEPTANCE MATRIX -->");
+  if (begin == std::string::npos || end == std::string::npos) throw std::runtime_error("docs/emulator.md: no acceptance matrix");
+  std::istringstream lines(doc.substr(begin, end - begin));
+  std::string line;
+  std::getline(lines, line);  // the marker
+  std::vector<std::string> header;
+  std::vector<Row> rows;
+  while (std::getline(lines, line)) {
+    if (line.rfind("|", 0) != 0) continue;
+    auto c = cells(line);
+    if (header.empty()) {
+      header = c;
+      continue;
+    }
+    if (c[0].rfind("---", 0) == 0 || c[0].rfind("-", 0) == 0) continue;
+    if (c.size() != header.size()) throw std::runtime_error("matrix row with " + std::to_string(c.size()) + " cells: " + line);
+    Row r;
+    r.name = unquote(c[0]);
+    r.how = unquote(c[1]);
+    for (std::size_t i = 2; i < c.size(); ++i) r.by_scenario[header[i]] = parse_cell(c[i]);
+    rows.push_back(std::move(r));
+  }
+  return rows;
+}
+
+std::vector<std::string> set_scenarios() {
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(kSet))
+    if (e.path().extension() == ".toml") names.push_back(e.path().stem().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+// Every defect vc33-emu models (docs/emulator.md section 9), the good board and the two designs.
+const std::vector<std::string> kCases = {"good board", "constant-output", "stale", "no-update", "coefficient-bitflip",
+                                         "ieee-as-c3x", "slow", "resetting", "sporadic", "saturating",
+                                         "over-smoothing", "no filtering"};
+
+std::string test_name(std::string c) {
+  for (char& ch : c)
+    if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
+  return c;
+}
+
+class AcceptanceSet : public ::testing::TestWithParam<std::string> {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("rig-acceptance-" + std::to_string(::getpid()) + "-" + test_name(GetParam()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  // The set with only r_over_q changed: each file states it once, as `r_over_q = VALUE`.
+  fs::path modified_set(const std::string& assignment) {
+    const fs::path out = dir_ / "set";
+    fs::create_directories(out);
+    static const std::regex line(R"((^|\n)r_over_q = [^\n#]*)");
+    for (const auto& e : fs::directory_iterator(kSet)) {
+      if (e.path().extension() != ".toml") continue;
+      const std::string text = slurp(e.path());
+      const auto found = std::distance(std::sregex_iterator(text.begin(), text.end(), line), std::sregex_iterator());
+      EXPECT_EQ(found, 1) << e.path() << " must state r_over_q exactly once";
+      std::ofstream(out / e.path().filename()) << std::regex_replace(text, line, "$1" + assignment + " ");
+    }
+    return out;
+  }
+
+  fs::path dir_;
+};
+
+TEST(AcceptanceMatrix, CoversEveryCaseAndEveryScenarioOfTheSet) {
+  const auto rows = read_matrix();
+  std::vector<std::string> names;
+  for (const auto& r : rows) names.push_back(r.name);
+  EXPECT_EQ(names, kCases);
+  const auto scenarios = set_scenarios();
+  ASSERT_FALSE(scenarios.empty());
+  for (const auto& r : rows) {
+    std::vector<std::string> columns;
+    for (const auto& [s, e] : r.by_scenario) columns.push_back(s);
+    EXPECT_EQ(columns, scenarios) << r.name;
+  }
+}
+
+TEST_P(AcceptanceSet, RejectsByTheDocumentedCriterion) {
+  const auto rows = read_matrix();
+  const auto row = std::find_if(rows.begin(), rows.end(), [](const Row& r) { return r.name == GetParam(); });
+  ASSERT_NE(row, rows.end()) << "docs/emulator.md's acceptance matrix has no row '" << GetParam() << "'";
+
+  std::string set = kSet.string(), port;
+  if (row->how.rfind("--port ", 0) == 0) port = " " + row->how;
+  else if (row->how.rfind("r_over_q = ", 0) == 0) set = modified_set(row->how).string();
+  else FAIL() << "matrix row '" << row->name << "': how = '" << row->how << "'";
+  const std::string db = (dir_ / "r.sqlite").string();
+  const Cmd r = run(fmt::format("{} run {} --db {} --json --emulator {}{} 2>{}", RIG_BINARY, set, db, RIG_EMULATOR, port,
+                                (dir_ / "err").string()));
+  bool passes = true;
+  for (const auto& [s, e] : row->by_scenario) passes &= e.passes;
+  ASSERT_EQ(r.code, passes ? 0 : 1) << r.out << slurp(dir_ / "err");
+
+  const auto doc = nlohmann::json::parse(r.out);
+  std::set<std::string> seen;
+  for (const auto& run_doc : doc["runs"]) {
+    const std::string scenario = run_doc["scenario"];
+    seen.insert(scenario);
+    ASSERT_TRUE(row->by_scenario.count(scenario)) << scenario;
+    const Expectation& want = row->by_scenario.at(scenario);
+    const Cmd show = run(fmt::format("{} show {} --db {} --json", RIG_BINARY, run_doc["id"].get<std::int64_t>(), db));
+    ASSERT_EQ(show.code, 0) << show.out;
+    const auto stored = nlohmann::json::parse(show.out);
+    EXPECT_EQ(stored["status"], want.passes ? "passed" : "failed") << scenario << ": " << stored["reason"];
+    std::set<std::string> failing;
+    for (const auto& c : stored["criteria"])
+      if (!c["pass"].get<bool>()) failing.insert(c["metric"].get<std::string>());
+    std::string failing_text;
+    for (const auto& f : failing) failing_text += " " + f;
+    EXPECT_EQ(static_cast<int>(stored["criteria"].size()), want.total) << scenario;
+    EXPECT_EQ(static_cast<int>(failing.size()), want.failing) << scenario << " fails:" << failing_text;
+    for (const auto& name : want.named)
+      EXPECT_TRUE(failing.count(name)) << scenario << ": " << name << " should fail; fails:" << failing_text;
+  }
+  EXPECT_EQ(seen.size(), row->by_scenario.size()) << "not every scenario of the set ran";
+}
+
+INSTANTIATE_TEST_SUITE_P(Cases, AcceptanceSet, ::testing::ValuesIn(kCases),
+                         [](const ::testing::TestParamInfo<std::string>& i) { return test_name(i.param); });
+
+}  // namespace
