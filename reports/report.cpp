@@ -461,7 +461,10 @@ std::string plots_section(rig::db::ResultsDb& db, const RunRecord& run, const st
     add_time_series(p, diff, fs, 0, "board - reference", "#9467bd");
     o += p.svg();
   }
-  const bool rate_scenario = std::any_of(ms.begin(), ms.end(), [](const Metric& m) { return m.name.rfind("tracking_", 0) == 0; });
+  // A measured [dynamics] test signal (dc_gain), or a run stored with the retired tracking_* figures.
+  const bool rate_scenario = std::any_of(ms.begin(), ms.end(), [](const Metric& m) {
+    return m.name == "dc_gain" || m.name.rfind("tracking_", 0) == 0;
+  });
   if (rate_scenario && !raw.empty() && !board.empty()) {
     double bias = scenario_bias(scenario_content);
     const bool from_file = std::isfinite(bias);
