@@ -105,7 +105,9 @@ std::vector<MetricDef> build_registry() {
        "(rig::analysis::measure_dc_gain); detail: window, rate",
        {{"dc_gain_min", B::lower}, {"dc_gain_max", B::upper}}, 0.01});
   add({"dc_gain_expected", G::dynamics, U::one, S::design, "DC gain of the configured filter, closed form",
-       "H(1) = Z (I - F)^-1 K, F = (I - K Z) T, K the design's steady-state gain (dsp::filter::dc_gain)", {}});
+       "H(1) = Z (I - F)^-1 K, F = (I - K Z) T, K the design's steady-state gain (dsp::filter::dc_gain); detail "
+       "`finding`: what it means for a constant rate, in words",
+       {}});
   add({"dc_gain_error", G::dynamics, U::one, S::signal, "abs(`dc_gain` - `dc_gain_expected`)",
        "the board against the closed form of its own configuration; detail `signed`", {{"dc_gain_error_max", B::upper}},
        0.1});

@@ -267,6 +267,13 @@ void score_closed_form(const ScoreInput& in, const ClosedForm& c, MetricSheet& s
     design = {{"steady_state_gain", k}, {"sample_period_s", c.loop->sample_period_s}, {"states", c.loop->n},
               {"source", "dsp::filter::closed_loop of the design sent to the board (kf_response.hpp)"}};
   }
+  // What the DC gain means for a gyro, in words a report can quote (issue #9: the published filter
+  // at R/Q = 100 under-reads a constant rate by about 18 %).
+  if (!design.is_null() && std::isfinite(c.dc))
+    design["finding"] = std::abs(c.dc - 1.0) > 1e-3
+                            ? fmt::format("this filter passes a constant rate at {:.4f} of its value: it {}-reads it by "
+                                          "{:.1f} %", c.dc, c.dc < 1.0 ? "under" : "over", 100.0 * std::abs(1.0 - c.dc))
+                            : fmt::format("this filter passes a constant rate at {:.4f} of its value (within 0.1 %)", c.dc);
   add_or_why(sheet, "dc_gain_expected", c.dc, c.why, design);
   add_or_why(sheet, "rise_time_expected_s", c.step.rise_time_s, why, {{"samples", c.step.rise_time_s * in.source.rate_hz}});
   add_or_why(sheet, "settling_time_expected_s", c.step.settling_time_s, why,

@@ -102,9 +102,8 @@ std::string dynamics_text(const RunOutcome& o) {
     t += fmt::format("    {:<17} {:<15} {:<15} {}\n", row[0], e ? fmt_value(e->value) : "n/a", m ? fmt_value(m->value) : "",
                      e ? e->unit : m ? m->unit : "");
   }
-  if (std::isfinite(dc->value) && std::abs(dc->value - 1.0) > 1e-3)
-    t += fmt::format("  finding: this filter passes a constant rate at {:.4f} of its value: it {}-reads it by {:.1f} %{}\n",
-                     dc->value, dc->value < 1.0 ? "under" : "over", 100.0 * std::abs(1.0 - dc->value),
+  if (dc->detail.is_object() && dc->detail.contains("finding"))  // stated by the score phase, stored with the run
+    t += fmt::format("  finding: {}{}\n", dc->detail["finding"].get<std::string>(),
                      dc_measured && std::isfinite(dc_measured->value)
                          ? fmt::format(" (closed form; the board's output: {:.4f})", dc_measured->value)
                          : std::string(" (closed form)"));
