@@ -157,3 +157,93 @@ TEST(Phases, ConstantOutputShowsTheCalibrationError) {
   EXPECT_TRUE(std::isnan(convergence->value));  // not claimed for a board that differs from its model
   EXPECT_NE(convergence->detail["why"].get<std::string>().find("not claimed"), std::string::npos);
 }
+
+// [dynamics]: the test signal sits after the calibration segment, is added to the drift, and its
+// window is left out of the quiet samples like any rate signal.
+TEST(Phases, DynamicsTestSignalIsPlacedAfterTheCalibrationSegment) {
+  const Scenario sc = scenario("", "[dynamics]\nstart_s = 30.0\nconstant_rate = 30.0\nstep_rate = 80.0\nstep_s = 5.0\n"
+                                   "sine_amplitude = 10.0\nsine_hz = [1.0, 4.0]\n");
+  const SourceRecord src = source_phase(sc);
+  ASSERT_TRUE(src.dynamics);
+  const DynamicsTest& t = *src.dynamics;
+  EXPECT_EQ(t.start, 3000u);
+  // lead-in 1 s, constant 5 s, step 5 s, sines: 1 s settle + max(4 periods, 1 s) each
+  EXPECT_EQ(t.signal.rate.size(), 100u + 500u + 500u + (100u + 400u) + (100u + 100u));
+  for (std::size_t i = 0; i < t.signal.rate.size(); i += 37) {
+    EXPECT_EQ(src.signal[t.start + i], t.signal.rate[i]) << i;
+    EXPECT_NEAR(src.measured[t.start + i], 2.5 + src.truth->drift[t.start + i] + t.signal.rate[i], 1e-12) << i;
+  }
+  EXPECT_EQ(src.signal[t.start - 1], 0.0);
+  EXPECT_EQ(src.signal[t.end()], 0.0);
+  EXPECT_EQ(src.signal[t.start + 150], 30.0);   // the constant
+  EXPECT_EQ(src.signal[t.start + 650], 80.0);   // the step
+  const Calibration cal = calibrate_phase(sc, src);
+  ASSERT_EQ(cal.segments.signals.size(), 1u);
+  EXPECT_EQ(cal.segments.signals[0].begin, t.start);
+  EXPECT_EQ(cal.segments.signals[0].end, t.end());
+  // The default margin after it lasts until rho^k x 80 deg/s < 1e-3 sqrt(Q) (the paper model's Q).
+  const Plan plan = plan_phase(sc, src, cal);
+  const double rho = plan.closed_loop_radius;
+  const auto expected = static_cast<std::size_t>(std::ceil(std::log(1e-3 * std::sqrt(plan.model.sigma2) / 80.0) / std::log(rho)));
+  EXPECT_EQ(plan.settle_samples, expected);
+  EXPECT_GT(plan.settle_samples, settling_samples(plan.design));  // the 1e-3 impulse figure alone is shorter
+}
+
+TEST(Phases, DynamicsTestSignalThatDoesNotFitStopsTheRunNamingWhy) {
+  auto phase_error = [](const Scenario& sc, Phase phase, const std::string& fragment) {
+    try {
+      const SourceRecord src = source_phase(sc);
+      (void)calibrate_phase(sc, src);
+      ADD_FAILURE() << "accepted; expected: " << fragment;
+    } catch (const PhaseError& e) {
+      EXPECT_EQ(e.phase(), phase) << e.what();
+      EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
+    }
+  };
+  const std::string tail = "constant_rate = 30.0\n";
+  phase_error(scenario("", "[dynamics]\nstart_s = 10.0\n" + tail), Phase::calibrate,
+              "p.toml:9: dynamics: the test signal starts at 10 s, inside the calibration segment [0, 20 s)");
+  phase_error(scenario("", "[dynamics]\nstart_s = 97.0\n" + tail), Phase::source,
+              "the test signal runs 6 s from start_s = 97 s, to 103 s, past the record's end at 100 s");
+  phase_error(scenario("", "[dynamics]\nstart_s = 30.0\nconstant_settle_s = 6\n" + tail), Phase::source,
+              "p.toml:9: dynamics.constant_settle_s = 6: must be shorter than constant_s = 5 (at 100 Hz)");
+  phase_error(scenario("", "[dynamics]\nstart_s = 30.0\nconstant_rate = 30\nsine_amplitude = 1\nsine_hz = [60]\n"),
+              Phase::source, "dynamics.sine_hz[0] = 60: must be in (0, 50) Hz");
+  phase_error(scenario("", "[[signals]]\nkind = \"step\"\nstart_s = 32.0\nduration_s = 1.0\namplitude = 0.5\n"
+                           "[dynamics]\nstart_s = 30.0\n" + tail),
+              Phase::calibrate, "the test signal [30 s, 36 s) overlaps the [[signals]] window [32 s, 33 s)");
+}
+
+// Every run states its filter's closed form; the measured figures are absent without a test signal,
+// so a criterion on them fails saying why.
+TEST(Phases, ClosedFormWithoutATestSignal) {
+  const Scenario sc = scenario("", "");
+  const SourceRecord src = source_phase(sc);
+  const Calibration cal = calibrate_phase(sc, src);
+  const Plan plan = plan_phase(sc, src, cal);
+  dsp::filter::ModelledFilter board_model(plan.design.config, dsp::filter::Arithmetic::c3x);
+  Capture cap;
+  for (auto w : plan.input_words) cap.output_words.push_back(board_model.step(w));
+  cap.stats.batch_samples = 128;
+  drivers::BoardInfo board;
+  board.float_format = WIRE_FLOAT_C3X;
+  board.cpu_hz = 150000000;
+  Scenario judged = sc;
+  Criterion c;
+  c.metric = "dc_gain";
+  c.comparator = Comparator::at_least;
+  c.lower = 0.5;
+  c.keys = {"dc_gain_min"};
+  judged.acceptance = {c};
+  const Scores scores = score_phase(ScoreInput{judged, src, cal, plan, cap, board});
+  const rig::db::Metric* expected = nullptr;
+  for (const auto& m : scores.metrics) {
+    if (m.name == "dc_gain_expected") expected = &m;
+    EXPECT_NE(m.name, "dc_gain");
+  }
+  ASSERT_TRUE(expected);
+  EXPECT_NEAR(expected->value, 0.82127, 1e-5);  // the paper's coefficients at R/Q = 100 (docs/filter.md, scipy)
+  EXPECT_EQ(expected->detail["finding"], "this filter passes a constant rate at 0.8213 of its value: it under-reads it by 17.9 %");
+  ASSERT_EQ(scores.failures.size(), 1u);
+  EXPECT_NE(scores.failures[0].find("no [dynamics] test signal"), std::string::npos) << scores.failures[0];
+}
