@@ -1,5 +1,6 @@
 // Phase "source": the record the board is fed. A synthesized record (analysis/synth, a portable
 // generator) or a replayed one (analysis/record_io), plus the scenario's rate signals.
+#include <algorithm>
 #include <cmath>
 
 #include <fmt/format.h>
@@ -36,6 +37,16 @@ DynamicsTest place_dynamics(const Scenario& sc, double rate_hz, std::vector<doub
   const std::string where = fmt::format("{}:{}: dynamics", sc.file.string(), spec.line);
   an::DynamicsPlan plan = spec.plan;
   plan.rate_hz = rate_hz;
+  // The plan's length in seconds first: a duration far beyond the record (say 1e12 s) must be
+  // refused before any sample is allocated for it.
+  double planned_s = plan.lead_in_s + plan.constant_s + plan.step_s;
+  for (double f : plan.sine_hz)
+    planned_s += plan.sine_settle_s + std::ceil(std::max(plan.sine_periods, plan.sine_measure_s * f)) / f;
+  const double record_s = static_cast<double>(signal.size()) / rate_hz;
+  if (!(spec.start_s + planned_s <= 2.0 * record_s + 10.0))  // the exact check follows, once its samples are known
+    throw PhaseError(Phase::source, fmt::format("{}: the test signal runs about {:g} s from start_s = {:g} s, past the "
+                                                "record's end at {:g} s: add samples or shorten it",
+                                                where, planned_s, spec.start_s, record_s));
   DynamicsTest test;
   try {
     test.signal = an::make_test_signal(plan);

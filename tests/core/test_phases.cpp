@@ -205,6 +205,8 @@ TEST(Phases, DynamicsTestSignalThatDoesNotFitStopsTheRunNamingWhy) {
               "p.toml:9: dynamics: the test signal starts at 10 s, inside the calibration segment [0, 20 s)");
   phase_error(scenario("", "[dynamics]\nstart_s = 97.0\n" + tail), Phase::source,
               "the test signal runs 6 s from start_s = 97 s, to 103 s, past the record's end at 100 s");
+  phase_error(scenario("", "[dynamics]\nstart_s = 30.0\nconstant_s = 1e12\n" + tail), Phase::source,
+              "the test signal runs about 1e+12 s from start_s = 30 s, past the record's end at 100 s");
   phase_error(scenario("", "[dynamics]\nstart_s = 30.0\nconstant_settle_s = 6\n" + tail), Phase::source,
               "p.toml:9: dynamics.constant_settle_s = 6: must be shorter than constant_s = 5 (at 100 Hz)");
   phase_error(scenario("", "[dynamics]\nstart_s = 30.0\nconstant_rate = 30\nsine_amplitude = 1\nsine_hz = [60]\n"),
