@@ -64,7 +64,8 @@ extern "C" {
 #define KF_MAX_P     4u
 #define KF_MAX_Q     3u
 
-/* forms: same values as WIRE_FORM_* */
+/* forms: the values of wire.h's WIRE_FORM_* (checked at compile time where the two meet,
+ * dsp-bridge/firmware/fw_kf_ops.c; the core itself does not depend on the wire) */
 #define KF_FORM_PAPER  1u
 #define KF_FORM_ARMA   2u
 #define KF_FORM_STEADY 3u
@@ -87,7 +88,8 @@ extern "C" {
 #define KF_FAULT_INNOVATION     0x08u  /* S = P00 + R not > 0: update skipped this sample */
 #define KF_FAULT_NOT_CONFIGURED 0x10u  /* step() before a successful configure(); output 0 */
 
-/* CONFIGURE as C3x single words (the same fields as wire_configure; the firmware copies them).
+/* CONFIGURE as C3x single words: the fields of wire_configure, same names and order (the firmware
+ * copies them with a loop generated from wire.h's table; fw_kf_ops.c checks the sizes agree).
  * For PAPER theta is ignored (the published filter drops it); gain_word only for STEADY. */
 typedef struct kf_config {
     unsigned form;          /* KF_FORM_* */
@@ -161,7 +163,6 @@ KF_DECLARE_VARIANT(nat)
 /* Modelled cycle counts of the C3x variant (docs/filter.md, "Cycle model"). */
 #define KF_C3X_CYCLES_CALL  12u  /* CALL + RETS + frame set-up / register saves of kf_step */
 #define KF_C3X_CYCLES_RCP   35u  /* TI's inverse routine: ~27 instructions + CALL (4) + RETS (4) */
-#define KF_C3X_BUDGET_HZ    75000000UL /* VC33: 75 MIPS, one instruction per cycle */
 
 #ifdef __cplusplus
 }

@@ -24,6 +24,10 @@ typedef union fw_kf_storage {
     kf_nat_state nat;
 } fw_kf_storage;
 
+/* CONFIGURE's fields into the filter core's configuration (the same fields, copied by a loop
+ * generated from wire.h's field table). */
+void fw_kf_config_from_wire(const wire_configure *w, kf_config *k);
+
 #ifdef FW_BOARD_MAIN
 extern const fw_filter_ops fw_kf_ops_nat;   /* TI compiler's float = the C3x itself */
 #else

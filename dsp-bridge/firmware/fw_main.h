@@ -19,7 +19,7 @@
 extern "C" {
 #endif
 
-#define FW_CACHE_BATCHES 16u /* FILTERED replies kept for retransmitted SAMPLES */
+#define FW_CACHE_BATCHES WIRE_REPLY_CACHE /* FILTERED replies kept for retransmitted SAMPLES */
 
 /* The filter core, seen through one arithmetic. Every entry gets the opaque filter state. */
 typedef struct fw_filter_ops {

@@ -275,29 +275,30 @@ void wire_decoder_init(wire_decoder *d)
     d->bytes_dropped = 0;
 }
 
-static dsp_u32 get_u32(const dsp_u8 *p)
+/* Little-endian fields of `width` bytes (1, 2 or 4). */
+static dsp_u32 get_le(const dsp_u8 *p, unsigned width)
 {
-    return (dsp_u32)(((dsp_u32)BYTE(p[0])) | ((dsp_u32)BYTE(p[1]) << 8) |
-                     ((dsp_u32)BYTE(p[2]) << 16) | ((dsp_u32)BYTE(p[3]) << 24)) & DSP_U32_MASK;
+    dsp_u32 v = 0u;
+    unsigned i;
+    for (i = width; i > 0u; --i) {
+        v = (dsp_u32)((v << 8) | (dsp_u32)BYTE(p[i - 1u]));
+    }
+    return v & DSP_U32_MASK;
 }
 
-static unsigned get_u16(const dsp_u8 *p)
+static dsp_u8 *put_le(dsp_u8 *p, dsp_u32 v, unsigned width)
 {
-    return BYTE(p[0]) | (BYTE(p[1]) << 8);
+    unsigned i;
+    for (i = 0u; i < width; ++i) {
+        p[i] = (dsp_u8)((v >> (8u * i)) & 0xFFu);
+    }
+    return p + width;
 }
 
-static void put_u32(dsp_u8 *p, dsp_u32 v)
+/* Does v fit a field of `width` bytes? 4-byte fields take any value (masked to 32 bits). */
+static int fits(dsp_u32 v, unsigned width)
 {
-    p[0] = (dsp_u8)(v & 0xFFu);
-    p[1] = (dsp_u8)((v >> 8) & 0xFFu);
-    p[2] = (dsp_u8)((v >> 16) & 0xFFu);
-    p[3] = (dsp_u8)((v >> 24) & 0xFFu);
-}
-
-static void put_u16(dsp_u8 *p, unsigned v)
-{
-    p[0] = (dsp_u8)(v & 0xFFu);
-    p[1] = (dsp_u8)((v >> 8) & 0xFFu);
+    return width >= 4u || (v >> (8u * width)) == 0u;
 }
 
 /* A complete body of n stuffed bytes sits in d->buf. */
@@ -317,17 +318,17 @@ static int decode_body(wire_decoder *d, size_t n, wire_frame *out)
         return WIRE_E_SHORT;
     }
     crc = wire_crc32(d->buf, m - WIRE_CRC_LEN);
-    if (crc != get_u32(d->buf + (m - WIRE_CRC_LEN))) {
+    if (crc != get_le(d->buf + (m - WIRE_CRC_LEN), 4u)) {
         return WIRE_E_CRC;
     }
     out->version = BYTE(d->buf[0]);
     out->type = BYTE(d->buf[1]);
-    out->seq = get_u16(d->buf + 2);
+    out->seq = (unsigned)get_le(d->buf + 2, 2u);
     out->len = 0;
     if (out->version != WIRE_PROTOCOL_VERSION) {
         return WIRE_E_VERSION;
     }
-    len = get_u16(d->buf + 4);
+    len = (unsigned)get_le(d->buf + 4, 2u);
     if ((size_t)len != m - (WIRE_HEADER_LEN + WIRE_CRC_LEN)) {
         return WIRE_E_LENGTH;
     }
@@ -380,296 +381,134 @@ int wire_decoder_push(wire_decoder *d, dsp_u8 byte, wire_frame *out)
     return rc;
 }
 
-/* ---- payloads ---- */
+/* ---- payloads ----
+ * Generated from the field tables of wire.h: each message's fields are checked, written and read
+ * in table order, so no offset is written anywhere. `i` is the array index, `p` the cursor. */
 
-#define CHECK_TYPE(f, t) do { if ((f)->type != (t)) { return WIRE_E_TYPE; } } while (0)
+#define CHECK_F(name, kind) \
+    if (!fits((dsp_u32)m->name, WIRE_W_##kind)) { return WIRE_E_RANGE; }
+#define CHECK_A(name, kind, n) \
+    for (i = 0u; i < (n); ++i) { if (!fits((dsp_u32)m->name[i], WIRE_W_##kind)) { return WIRE_E_RANGE; } }
+#define PUT_F(name, kind) p = put_le(p, (dsp_u32)m->name, WIRE_W_##kind);
+#define PUT_A(name, kind, n) \
+    for (i = 0u; i < (n); ++i) { p = put_le(p, (dsp_u32)m->name[i], WIRE_W_##kind); }
+#define GET_F(name, kind) \
+    m->name = (WIRE_T_##kind)get_le(p, WIRE_W_##kind); \
+    p += WIRE_W_##kind;
+#define GET_A(name, kind, n) \
+    for (i = 0u; i < (n); ++i) { m->name[i] = (WIRE_T_##kind)get_le(p, WIRE_W_##kind); p += WIRE_W_##kind; }
 
-int wire_pack_hello(wire_frame *f, const wire_hello *m)
+/* The head of a SAMPLES/FILTERED payload, for the batch-length rule. */
+typedef struct batch_head { WIRE_BATCH_HEAD_FIELDS(WIRE_DECLARE_F_, WIRE_DECLARE_A_) } batch_head;
+
+static void get_batch_head(const dsp_u8 *p, batch_head *m)
 {
-    dsp_u8 *p = f->payload;
-    if (m->proto_version > 0xFFu || m->float_format > 0xFFu || m->max_batch > 0xFFFFu ||
-        m->max_state > 0xFFu) {
-        return WIRE_E_RANGE;
-    }
-    put_u32(p + 0, m->board_id);
-    put_u32(p + 4, m->fw_version);
-    p[8] = (dsp_u8)m->proto_version;
-    p[9] = (dsp_u8)m->float_format;
-    put_u16(p + 10, m->max_batch);
-    p[12] = (dsp_u8)m->max_state;
-    put_u32(p + 13, m->boot_count);
-    put_u32(p + 17, m->cpu_hz);
-    f->type = WIRE_HELLO;
-    f->len = WIRE_LEN_HELLO;
-    return WIRE_OK;
+    unsigned i = 0u;
+    (void)i;
+    WIRE_BATCH_HEAD_FIELDS(GET_F, GET_A)
 }
 
-int wire_unpack_hello(const wire_frame *f, wire_hello *m)
-{
-    const dsp_u8 *p = f->payload;
-    CHECK_TYPE(f, WIRE_HELLO);
-    if (f->len != WIRE_LEN_HELLO) {
-        return WIRE_E_LENGTH;
-    }
-    m->board_id = get_u32(p + 0);
-    m->fw_version = get_u32(p + 4);
-    m->proto_version = BYTE(p[8]);
-    m->float_format = BYTE(p[9]);
-    m->max_batch = get_u16(p + 10);
-    m->max_state = BYTE(p[12]);
-    m->boot_count = get_u32(p + 13);
-    m->cpu_hz = get_u32(p + 17);
-    return WIRE_OK;
-}
-
-/* CONFIGURE: form, p, q (u8 each), then 18 words in struct order. */
-int wire_pack_configure(wire_frame *f, const wire_configure *m)
-{
-    dsp_u8 *p = f->payload;
-    unsigned i;
-    if (m->form > 0xFFu || m->p > 0xFFu || m->q > 0xFFu) {
-        return WIRE_E_RANGE;
-    }
-    p[0] = (dsp_u8)m->form;
-    p[1] = (dsp_u8)m->p;
-    p[2] = (dsp_u8)m->q;
-    for (i = 0; i < 4u; ++i) {
-        put_u32(p + 3 + 4u * i, m->phi_word[i]);
-    }
-    for (i = 0; i < 3u; ++i) {
-        put_u32(p + 19 + 4u * i, m->theta_word[i]);
-    }
-    put_u32(p + 31, m->q_word);
-    put_u32(p + 35, m->r_word);
-    put_u32(p + 39, m->p0_word);
-    for (i = 0; i < 4u; ++i) {
-        put_u32(p + 43 + 4u * i, m->gain_word[i]);
-    }
-    put_u32(p + 59, m->bias_word);
-    put_u32(p + 63, m->trend1_word);
-    put_u32(p + 67, m->trend2_word);
-    put_u32(p + 71, m->dt_word);
-    f->type = WIRE_CONFIGURE;
-    f->len = WIRE_LEN_CONFIGURE;
-    return WIRE_OK;
-}
-
-int wire_unpack_configure(const wire_frame *f, wire_configure *m)
-{
-    const dsp_u8 *p = f->payload;
-    unsigned i;
-    CHECK_TYPE(f, WIRE_CONFIGURE);
-    if (f->len != WIRE_LEN_CONFIGURE) {
-        return WIRE_E_LENGTH;
-    }
-    m->form = BYTE(p[0]);
-    m->p = BYTE(p[1]);
-    m->q = BYTE(p[2]);
-    for (i = 0; i < 4u; ++i) {
-        m->phi_word[i] = get_u32(p + 3 + 4u * i);
-    }
-    for (i = 0; i < 3u; ++i) {
-        m->theta_word[i] = get_u32(p + 19 + 4u * i);
-    }
-    m->q_word = get_u32(p + 31);
-    m->r_word = get_u32(p + 35);
-    m->p0_word = get_u32(p + 39);
-    for (i = 0; i < 4u; ++i) {
-        m->gain_word[i] = get_u32(p + 43 + 4u * i);
-    }
-    m->bias_word = get_u32(p + 59);
-    m->trend1_word = get_u32(p + 63);
-    m->trend2_word = get_u32(p + 67);
-    m->dt_word = get_u32(p + 71);
-    return WIRE_OK;
-}
-
-static int count_ok(unsigned count)
+/* The batch-length rule, the one place it lives: a batch whose head is head_len bytes carries
+ * count words, 1 <= count <= WIRE_MAX_SAMPLES, and len == head_len + 4 count. */
+static int batch_count_ok(unsigned count)
 {
     return count >= 1u && count <= WIRE_MAX_SAMPLES;
 }
 
-/* SAMPLES: first_index u32, count u16, count words. */
-int wire_pack_samples(wire_frame *f, const wire_samples *m)
+static int batch_len_ok(const wire_frame *f, unsigned head_len)
 {
-    unsigned i;
-    if (!count_ok(m->count)) {
-        return WIRE_E_LENGTH;
+    batch_head h;
+    if (f->len < head_len + 4u || f->len > head_len + 4u * WIRE_MAX_SAMPLES) {
+        return 0;
     }
-    put_u32(f->payload + 0, m->first_index);
-    put_u16(f->payload + 4, m->count);
-    for (i = 0; i < m->count; ++i) {
-        put_u32(f->payload + 6 + 4u * i, m->words[i]);
-    }
-    f->type = WIRE_SAMPLES;
-    f->len = WIRE_LEN_SAMPLES(m->count);
-    return WIRE_OK;
+    get_batch_head(f->payload, &h);
+    return batch_count_ok(h.count) && f->len == head_len + 4u * h.count;
 }
 
-int wire_unpack_samples(const wire_frame *f, wire_samples *m)
-{
-    unsigned count;
-    unsigned i;
-    CHECK_TYPE(f, WIRE_SAMPLES);
-    if (f->len < WIRE_LEN_SAMPLES(1u) || f->len > WIRE_LEN_SAMPLES(WIRE_MAX_SAMPLES)) {
-        return WIRE_E_LENGTH;
+/* pack and unpack of a message of fixed length; the output is untouched on error. */
+#define FIXED_MESSAGE(msg, TYPE, FIELDS)                                    \
+    int wire_pack_##msg(wire_frame *f, const wire_##msg *m)                 \
+    {                                                                       \
+        dsp_u8 *p = f->payload;                                             \
+        unsigned i = 0u;                                                    \
+        (void)i;                                                            \
+        FIELDS(CHECK_F, CHECK_A)                                            \
+        FIELDS(PUT_F, PUT_A)                                                \
+        f->type = WIRE_##TYPE;                                              \
+        f->len = WIRE_LEN_##TYPE;                                           \
+        return WIRE_OK;                                                     \
+    }                                                                       \
+    int wire_unpack_##msg(const wire_frame *f, wire_##msg *m)               \
+    {                                                                       \
+        const dsp_u8 *p = f->payload;                                       \
+        unsigned i = 0u;                                                    \
+        (void)i;                                                            \
+        if (f->type != WIRE_##TYPE) {                                       \
+            return WIRE_E_TYPE;                                             \
+        }                                                                   \
+        if (f->len != WIRE_LEN_##TYPE) {                                    \
+            return WIRE_E_LENGTH;                                           \
+        }                                                                   \
+        FIELDS(GET_F, GET_A)                                                \
+        return WIRE_OK;                                                     \
     }
-    count = get_u16(f->payload + 4);
-    if (!count_ok(count) || f->len != WIRE_LEN_SAMPLES(count)) {
-        return WIRE_E_LENGTH;
-    }
-    m->first_index = get_u32(f->payload + 0);
-    m->count = count;
-    for (i = 0; i < count; ++i) {
-        m->words[i] = get_u32(f->payload + 6 + 4u * i);
-    }
-    return WIRE_OK;
-}
 
-/* FILTERED: first_index u32, count u16, cycles u32, count words. */
-int wire_pack_filtered(wire_frame *f, const wire_filtered *m)
-{
-    unsigned i;
-    if (!count_ok(m->count)) {
-        return WIRE_E_LENGTH;
-    }
-    put_u32(f->payload + 0, m->first_index);
-    put_u16(f->payload + 4, m->count);
-    put_u32(f->payload + 6, m->cycles);
-    for (i = 0; i < m->count; ++i) {
-        put_u32(f->payload + 10 + 4u * i, m->words[i]);
-    }
-    f->type = WIRE_FILTERED;
-    f->len = WIRE_LEN_FILTERED(m->count);
-    return WIRE_OK;
-}
+FIXED_MESSAGE(hello, HELLO, WIRE_HELLO_FIELDS)
+FIXED_MESSAGE(configure, CONFIGURE, WIRE_CONFIGURE_FIELDS)
+FIXED_MESSAGE(ack, ACK, WIRE_ACK_FIELDS)
+FIXED_MESSAGE(nak, NAK, WIRE_NAK_FIELDS)
+FIXED_MESSAGE(error, ERROR, WIRE_ERROR_FIELDS)
+FIXED_MESSAGE(status, STATUS, WIRE_STATUS_FIELDS)
 
-int wire_unpack_filtered(const wire_frame *f, wire_filtered *m)
-{
-    unsigned count;
-    unsigned i;
-    CHECK_TYPE(f, WIRE_FILTERED);
-    if (f->len < WIRE_LEN_FILTERED(1u) || f->len > WIRE_LEN_FILTERED(WIRE_MAX_SAMPLES)) {
-        return WIRE_E_LENGTH;
+/* pack and unpack of a batch: the message's head, then count words. */
+#define BATCH_MESSAGE(msg, TYPE, FIELDS)                                        \
+    int wire_pack_##msg(wire_frame *f, const wire_##msg *m)                     \
+    {                                                                           \
+        dsp_u8 *p = f->payload;                                                 \
+        unsigned i = 0u;                                                        \
+        (void)i;                                                                \
+        if (!batch_count_ok(m->count)) {                                        \
+            return WIRE_E_LENGTH;                                               \
+        }                                                                       \
+        FIELDS(PUT_F, PUT_A)                                                    \
+        for (i = 0u; i < m->count; ++i) {                                       \
+            p = put_le(p, m->words[i], 4u);                                     \
+        }                                                                       \
+        f->type = WIRE_##TYPE;                                                  \
+        f->len = WIRE_LEN_##TYPE(m->count);                                     \
+        return WIRE_OK;                                                         \
+    }                                                                           \
+    int wire_unpack_##msg(const wire_frame *f, wire_##msg *m)                   \
+    {                                                                           \
+        const dsp_u8 *p = f->payload;                                           \
+        unsigned i = 0u;                                                        \
+        if (f->type != WIRE_##TYPE) {                                           \
+            return WIRE_E_TYPE;                                                 \
+        }                                                                       \
+        if (!batch_len_ok(f, WIRE_LEN_##TYPE(0u))) {                            \
+            return WIRE_E_LENGTH;                                               \
+        }                                                                       \
+        FIELDS(GET_F, GET_A)                                                    \
+        for (i = 0u; i < m->count; ++i) {                                       \
+            m->words[i] = get_le(p, 4u);                                        \
+            p += 4u;                                                            \
+        }                                                                       \
+        return WIRE_OK;                                                         \
     }
-    count = get_u16(f->payload + 4);
-    if (!count_ok(count) || f->len != WIRE_LEN_FILTERED(count)) {
-        return WIRE_E_LENGTH;
-    }
-    m->first_index = get_u32(f->payload + 0);
-    m->count = count;
-    m->cycles = get_u32(f->payload + 6);
-    for (i = 0; i < count; ++i) {
-        m->words[i] = get_u32(f->payload + 10 + 4u * i);
-    }
-    return WIRE_OK;
-}
 
-int wire_pack_ack(wire_frame *f, const wire_ack *m)
-{
-    if (m->acked_type > 0xFFu) {
-        return WIRE_E_RANGE;
-    }
-    f->payload[0] = (dsp_u8)m->acked_type;
-    f->type = WIRE_ACK;
-    f->len = WIRE_LEN_ACK;
-    return WIRE_OK;
-}
+BATCH_MESSAGE(samples, SAMPLES, WIRE_SAMPLES_FIELDS)
+BATCH_MESSAGE(filtered, FILTERED, WIRE_FILTERED_FIELDS)
 
-int wire_unpack_ack(const wire_frame *f, wire_ack *m)
-{
-    CHECK_TYPE(f, WIRE_ACK);
-    if (f->len != WIRE_LEN_ACK) {
-        return WIRE_E_LENGTH;
-    }
-    m->acked_type = BYTE(f->payload[0]);
-    return WIRE_OK;
-}
-
-/* NAK and ERROR share a layout: a u8 then a u32. */
-static int pack_u8_u32(wire_frame *f, unsigned type, unsigned a, dsp_u32 b)
-{
-    if (a > 0xFFu) {
-        return WIRE_E_RANGE;
-    }
-    f->payload[0] = (dsp_u8)a;
-    put_u32(f->payload + 1, b);
-    f->type = type;
-    f->len = 5u;
-    return WIRE_OK;
-}
-
-int wire_pack_nak(wire_frame *f, const wire_nak *m)
-{
-    return pack_u8_u32(f, WIRE_NAK, m->reason, m->expected_index);
-}
-
-int wire_unpack_nak(const wire_frame *f, wire_nak *m)
-{
-    CHECK_TYPE(f, WIRE_NAK);
-    if (f->len != WIRE_LEN_NAK) {
-        return WIRE_E_LENGTH;
-    }
-    m->reason = BYTE(f->payload[0]);
-    m->expected_index = get_u32(f->payload + 1);
-    return WIRE_OK;
-}
-
-int wire_pack_error(wire_frame *f, const wire_error *m)
-{
-    return pack_u8_u32(f, WIRE_ERROR, m->code, m->detail);
-}
-
-int wire_unpack_error(const wire_frame *f, wire_error *m)
-{
-    CHECK_TYPE(f, WIRE_ERROR);
-    if (f->len != WIRE_LEN_ERROR) {
-        return WIRE_E_LENGTH;
-    }
-    m->code = BYTE(f->payload[0]);
-    m->detail = get_u32(f->payload + 1);
-    return WIRE_OK;
-}
-
-/* STATUS: state u8, then six u32 in struct order. */
-int wire_pack_status(wire_frame *f, const wire_status *m)
-{
-    dsp_u8 *p = f->payload;
-    if (m->state > 0xFFu) {
-        return WIRE_E_RANGE;
-    }
-    p[0] = (dsp_u8)m->state;
-    put_u32(p + 1, m->next_index);
-    put_u32(p + 5, m->frames_ok);
-    put_u32(p + 9, m->crc_errors);
-    put_u32(p + 13, m->framing_errors);
-    put_u32(p + 17, m->fault_flags);
-    put_u32(p + 21, m->boot_count);
-    f->type = WIRE_STATUS;
-    f->len = WIRE_LEN_STATUS;
-    return WIRE_OK;
-}
-
-int wire_unpack_status(const wire_frame *f, wire_status *m)
-{
-    const dsp_u8 *p = f->payload;
-    CHECK_TYPE(f, WIRE_STATUS);
-    if (f->len != WIRE_LEN_STATUS) {
-        return WIRE_E_LENGTH;
-    }
-    m->state = BYTE(p[0]);
-    m->next_index = get_u32(p + 1);
-    m->frames_ok = get_u32(p + 5);
-    m->crc_errors = get_u32(p + 9);
-    m->framing_errors = get_u32(p + 13);
-    m->fault_flags = get_u32(p + 17);
-    m->boot_count = get_u32(p + 21);
-    return WIRE_OK;
-}
-
+/* HELLO, RESET and STATUS: the types whose host frame is empty (the message table). */
 static int is_empty_request_type(unsigned type)
 {
-    return type == WIRE_HELLO || type == WIRE_RESET || type == WIRE_STATUS;
+    switch (type) {
+#define EMPTY_REQUEST_CASE(NAME, code, batch, host_len, board_len) \
+    case WIRE_##NAME: return !(batch) && (host_len) == WIRE_LEN_EMPTY;
+    WIRE_MESSAGE_TYPES(EMPTY_REQUEST_CASE)
+#undef EMPTY_REQUEST_CASE
+    default: return 0;
+    }
 }
 
 int wire_pack_empty(wire_frame *f, unsigned type)
@@ -690,30 +529,25 @@ int wire_unpack_empty(const wire_frame *f)
     return f->len == WIRE_LEN_EMPTY ? WIRE_OK : WIRE_E_LENGTH;
 }
 
-static int batch_len_ok(const wire_frame *f, unsigned fixed)
+/* Does f fit one side's frame of its type (len: that side's length, or its batch head)? */
+static int side_len_ok(const wire_frame *f, int batch, unsigned len)
 {
-    unsigned count;
-    if (f->len < fixed + 4u || f->len > fixed + 4u * WIRE_MAX_SAMPLES) {
+    if (len == WIRE_LEN_NONE) {
         return 0;
     }
-    count = get_u16(f->payload + 4);
-    return count_ok(count) && f->len == fixed + 4u * count;
+    return batch ? batch_len_ok(f, len) : f->len == len;
 }
 
 int wire_check_payload(const wire_frame *f)
 {
-    int ok;
     switch (f->type) {
-    case WIRE_HELLO:     ok = f->len == WIRE_LEN_EMPTY || f->len == WIRE_LEN_HELLO; break;
-    case WIRE_CONFIGURE: ok = f->len == WIRE_LEN_CONFIGURE; break;
-    case WIRE_RESET:     ok = f->len == WIRE_LEN_EMPTY; break;
-    case WIRE_SAMPLES:   ok = batch_len_ok(f, WIRE_LEN_SAMPLES(0u)); break;
-    case WIRE_FILTERED:  ok = batch_len_ok(f, WIRE_LEN_FILTERED(0u)); break;
-    case WIRE_ACK:       ok = f->len == WIRE_LEN_ACK; break;
-    case WIRE_NAK:       ok = f->len == WIRE_LEN_NAK; break;
-    case WIRE_ERROR:     ok = f->len == WIRE_LEN_ERROR; break;
-    case WIRE_STATUS:    ok = f->len == WIRE_LEN_EMPTY || f->len == WIRE_LEN_STATUS; break;
-    default:             return WIRE_E_TYPE;
+#define CHECK_PAYLOAD_CASE(NAME, code, batch, host_len, board_len)                         \
+    case WIRE_##NAME:                                                                      \
+        return side_len_ok(f, batch, host_len) || side_len_ok(f, batch, board_len) ? WIRE_OK \
+                                                                                   : WIRE_E_LENGTH;
+    WIRE_MESSAGE_TYPES(CHECK_PAYLOAD_CASE)
+#undef CHECK_PAYLOAD_CASE
+    default:
+        return WIRE_E_TYPE;
     }
-    return ok ? WIRE_OK : WIRE_E_LENGTH;
 }

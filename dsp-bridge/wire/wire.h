@@ -25,7 +25,11 @@ extern "C" {
 #endif
 
 #define WIRE_PROTOCOL_VERSION 1u
+
+/* ---- limits ---- */
 #define WIRE_MAX_SAMPLES      128u                 /* per SAMPLES / FILTERED frame */
+#define WIRE_REPLY_CACHE      16u   /* FILTERED replies the board keeps for retransmitted SAMPLES
+                                       (docs/protocol.md section 6.2); the host's window <= this */
 #define WIRE_HEADER_LEN       6u
 #define WIRE_CRC_LEN          4u
 #define WIRE_MAX_PAYLOAD      (12u + 4u * WIRE_MAX_SAMPLES)
@@ -33,59 +37,172 @@ extern "C" {
 /* COBS adds at most one byte per 254, plus one; then the delimiter. */
 #define WIRE_MAX_ENCODED      (WIRE_MAX_FRAME + WIRE_MAX_FRAME / 254u + 2u)
 
-/* message types */
-#define WIRE_HELLO      0x01u /* host->board: empty (request). board->host: wire_hello (reply, or unsolicited at boot with seq 0) */
-#define WIRE_CONFIGURE  0x02u /* host->board: wire_configure. board answers ACK or ERROR */
-#define WIRE_RESET      0x03u /* host->board: empty. filter state and sample index to 0; ACK */
-#define WIRE_SAMPLES    0x04u /* host->board: wire_samples. board answers FILTERED, NAK or ERROR */
-#define WIRE_FILTERED   0x05u /* board->host: wire_filtered */
-#define WIRE_ACK        0x06u /* board->host: wire_ack */
-#define WIRE_NAK        0x07u /* board->host: wire_nak */
-#define WIRE_ERROR      0x08u /* board->host: wire_error */
-#define WIRE_STATUS     0x09u /* host->board: empty (request). board->host: wire_status */
+/* ---- the vocabulary: one table per enumeration (X-macros) ----
+ * Each table is the one definition of its values: the enum below, the names (wire_names.c), the
+ * drivers' C++ enums and the checks of docs/protocol.md against the code are generated from it.
+ * Enumerated tables: X(NAME, cxx, code, "text"): WIRE_<prefix>NAME = code; cxx is the C++
+ * enumerator the drivers generate; "text" what logs and messages print. Each enum ends with an
+ * ..._END member, one past the last code (C89 allows no comma after the last enumerator). */
 
-/* A board reply carries in its header the seq of the request it answers. */
-
-/* Payload lengths in bytes (layouts: docs/protocol.md section 5). A HELLO or STATUS frame of
- * length 0 is the host's request; of the full length, the board's reply. */
-#define WIRE_LEN_EMPTY          0u
-#define WIRE_LEN_HELLO          21u
-#define WIRE_LEN_CONFIGURE      75u
-#define WIRE_LEN_SAMPLES(n)     (6u + 4u * (n))   /* n = count, 1..WIRE_MAX_SAMPLES */
-#define WIRE_LEN_FILTERED(n)    (10u + 4u * (n))  /* n = count, 1..WIRE_MAX_SAMPLES */
-#define WIRE_LEN_ACK            1u
-#define WIRE_LEN_NAK            5u
-#define WIRE_LEN_ERROR          5u
-#define WIRE_LEN_STATUS         25u
-
-/* Board reply cache depth for SAMPLES retransmissions (docs/protocol.md section 6). */
-#define WIRE_REPLY_CACHE        16u
+/* message types: X(NAME, code, batch, host_len, board_len). host_len / board_len: the payload
+ * length of the frame of this type the host / the board sends (WIRE_LEN_NONE: that side never
+ * sends it); for a batch (batch = 1) the length of its head, followed by 1..WIRE_MAX_SAMPLES
+ * words. A HELLO or STATUS frame of length 0 is the host's request, of the full length the
+ * board's reply. A board reply carries in its header the seq of the request it answers. */
+#define WIRE_MESSAGE_TYPES(X)                                                                      \
+    X(HELLO,     0x01, 0, WIRE_LEN_EMPTY,      WIRE_LEN_HELLO)  /* request; reply, or unsolicited  \
+                                                                   at boot with seq 0 */           \
+    X(CONFIGURE, 0x02, 0, WIRE_LEN_CONFIGURE,  WIRE_LEN_NONE)   /* answered ACK or ERROR */        \
+    X(RESET,     0x03, 0, WIRE_LEN_EMPTY,      WIRE_LEN_NONE)   /* filter state and sample index   \
+                                                                   to 0; ACK */                    \
+    X(SAMPLES,   0x04, 1, WIRE_LEN_SAMPLES(0), WIRE_LEN_NONE)   /* answered FILTERED, NAK, ERROR */ \
+    X(FILTERED,  0x05, 1, WIRE_LEN_NONE,       WIRE_LEN_FILTERED(0))                               \
+    X(ACK,       0x06, 0, WIRE_LEN_NONE,       WIRE_LEN_ACK)                                       \
+    X(NAK,       0x07, 0, WIRE_LEN_NONE,       WIRE_LEN_NAK)                                       \
+    X(ERROR,     0x08, 0, WIRE_LEN_NONE,       WIRE_LEN_ERROR)                                     \
+    X(STATUS,    0x09, 0, WIRE_LEN_EMPTY,      WIRE_LEN_STATUS)
 
 /* float formats a board may compute in (wire_hello.float_format) */
-#define WIRE_FLOAT_C3X     1u
-#define WIRE_FLOAT_IEEE32  2u
-#define WIRE_FLOAT_DOUBLE  3u
+#define WIRE_FLOAT_FORMATS(X)                                                                      \
+    X(C3X,    c3x,     1, "c3x")     /* TMS320C3x single precision, the board's native format */   \
+    X(IEEE32, ieee32,  2, "ieee32")  /* IEEE-754 single */                                         \
+    X(DOUBLE, float64, 3, "double")  /* IEEE-754 double (a host reference build) */
 
 /* filter forms (wire_configure.form) */
-#define WIRE_FORM_PAPER    1u  /* the published 2-state filter: Q = diag(sigma_a^2, 0), MA term dropped */
-#define WIRE_FORM_ARMA     2u  /* Harvey state-space ARMA(p,q), state dim max(p, q+1) <= 4 */
-#define WIRE_FORM_STEADY   3u  /* ARMA form with a host-computed steady-state gain */
+#define WIRE_FORMS(X)                                                                              \
+    X(PAPER,  paper,  1, "paper")   /* the published 2-state filter: Q = diag(sigma_a^2, 0), MA    \
+                                       term dropped */                                             \
+    X(ARMA,   arma,   2, "arma")    /* Harvey state-space ARMA(p,q), state dim max(p, q+1) <= 4 */ \
+    X(STEADY, steady, 3, "steady")  /* ARMA form with a host-computed steady-state gain */
 
-/* NAK reasons */
-#define WIRE_NAK_GAP        1u /* SAMPLES first_index beyond the next expected index */
-#define WIRE_NAK_STALE      2u /* duplicate too old to replay from the reply cache */
+/* NAK reasons (wire_nak.reason) */
+#define WIRE_NAK_REASONS(X)                                                                        \
+    X(GAP,   gap,   1, "GAP")    /* SAMPLES first_index beyond the next expected index */          \
+    X(STALE, stale, 2, "STALE")  /* duplicate too old to replay from the reply cache */
 
-/* ERROR codes */
-#define WIRE_ERR_NOT_CONFIGURED  1u
-#define WIRE_ERR_BAD_CONFIG      2u
-#define WIRE_ERR_BAD_MESSAGE     3u  /* unknown type or wrong payload length */
-#define WIRE_ERR_VERSION         4u  /* frame version != WIRE_PROTOCOL_VERSION */
-#define WIRE_ERR_NUMERIC         5u  /* filter overflow/underflow latched; detail = flags */
+/* ERROR codes (wire_error.code) */
+#define WIRE_ERROR_CODES(X)                                                                        \
+    X(NOT_CONFIGURED, not_configured, 1, "NOT_CONFIGURED")                                         \
+    X(BAD_CONFIG,     bad_config,     2, "BAD_CONFIG")   /* detail = the core's KF_E_* as u32 */   \
+    X(BAD_MESSAGE,    bad_message,    3, "BAD_MESSAGE")  /* unknown type or wrong payload length */ \
+    X(VERSION,        version,        4, "VERSION")      /* frame version != WIRE_PROTOCOL_VERSION */ \
+    X(NUMERIC,        numeric,        5, "NUMERIC")      /* filter overflow/underflow latched;     \
+                                                            detail = flags */
 
 /* board states (wire_status.state) */
-#define WIRE_STATE_UNCONFIGURED 0u
-#define WIRE_STATE_READY        1u
-#define WIRE_STATE_FAULT        2u
+#define WIRE_BOARD_STATES(X)                                                                       \
+    X(UNCONFIGURED, unconfigured, 0, "UNCONFIGURED")                                               \
+    X(READY,        ready,        1, "READY")                                                      \
+    X(FAULT,        fault,        2, "FAULT")
+
+#define WIRE_ENUM_TYPE_(NAME, code, batch, host_len, board_len) WIRE_##NAME = code,
+#define WIRE_ENUM_FLOAT_(NAME, cxx, code, text) WIRE_FLOAT_##NAME = code,
+#define WIRE_ENUM_FORM_(NAME, cxx, code, text) WIRE_FORM_##NAME = code,
+#define WIRE_ENUM_NAK_(NAME, cxx, code, text) WIRE_NAK_##NAME = code,
+#define WIRE_ENUM_ERR_(NAME, cxx, code, text) WIRE_ERR_##NAME = code,
+#define WIRE_ENUM_STATE_(NAME, cxx, code, text) WIRE_STATE_##NAME = code,
+enum wire_type { WIRE_MESSAGE_TYPES(WIRE_ENUM_TYPE_) WIRE_TYPE_END };
+enum wire_float_format { WIRE_FLOAT_FORMATS(WIRE_ENUM_FLOAT_) WIRE_FLOAT_END };
+enum wire_form { WIRE_FORMS(WIRE_ENUM_FORM_) WIRE_FORM_END };
+enum wire_nak_reason { WIRE_NAK_REASONS(WIRE_ENUM_NAK_) WIRE_NAK_END };
+enum wire_error_code { WIRE_ERROR_CODES(WIRE_ENUM_ERR_) WIRE_ERR_END };
+enum wire_board_state { WIRE_BOARD_STATES(WIRE_ENUM_STATE_) WIRE_STATE_END };
+
+/* ---- payloads: one field table per message ----
+ * FIELDS(F, A): F(name, kind) a field, A(name, kind, n) an array of n, in wire order (offsets
+ * follow from the order; layouts: docs/protocol.md section 5). The C structs, their packing and
+ * unpacking (wire.c), the payload lengths and the firmware's configuration copy are generated
+ * from these tables. Field kinds, their size on the wire (WIRE_W_*) and C type (WIRE_T_*):
+ *   U8, U16, U32 unsigned integers of 1, 2, 4 bytes; WORD a C3x single-precision word (4 bytes);
+ *   TYPE, FLOAT, FORM, NAK, ERR, STATE a u8 holding a value of that table. */
+#define WIRE_W_U8    1u
+#define WIRE_W_U16   2u
+#define WIRE_W_U32   4u
+#define WIRE_W_WORD  4u
+#define WIRE_W_TYPE  1u
+#define WIRE_W_FLOAT 1u
+#define WIRE_W_FORM  1u
+#define WIRE_W_NAK   1u
+#define WIRE_W_ERR   1u
+#define WIRE_W_STATE 1u
+#define WIRE_T_U8    unsigned
+#define WIRE_T_U16   unsigned
+#define WIRE_T_U32   dsp_u32
+#define WIRE_T_WORD  dsp_u32
+#define WIRE_T_TYPE  unsigned
+#define WIRE_T_FLOAT unsigned
+#define WIRE_T_FORM  unsigned
+#define WIRE_T_NAK   unsigned
+#define WIRE_T_ERR   unsigned
+#define WIRE_T_STATE unsigned
+
+#define WIRE_HELLO_FIELDS(F, A)                                                                    \
+    F(board_id, U32)                                                                               \
+    F(fw_version, U32)       /* major << 16 | minor */                                             \
+    F(proto_version, U8)                                                                           \
+    F(float_format, FLOAT)   /* WIRE_FLOAT_* */                                                    \
+    F(max_batch, U16)        /* samples per frame the board accepts, <= WIRE_MAX_SAMPLES */        \
+    F(max_state, U8)         /* largest state dimension */                                         \
+    F(boot_count, U32)       /* increments at every board power-up / hardware reset (not at a     \
+                                RESET message); a change means the board rebooted */               \
+    F(cpu_hz, U32)
+
+#define WIRE_CONFIGURE_FIELDS(F, A)                                                                \
+    F(form, FORM)            /* WIRE_FORM_* */                                                     \
+    F(p, U8)                 /* AR order, p <= 4 */                                                \
+    F(q, U8)                 /* MA order, q <= 3 */                                                \
+    A(phi_word, WORD, 4)                                                                           \
+    A(theta_word, WORD, 3)                                                                         \
+    F(q_word, WORD)          /* process noise variance sigma_a^2 */                                \
+    F(r_word, WORD)          /* measurement noise variance R */                                    \
+    F(p0_word, WORD)         /* P(0) = p0 * I */                                                   \
+    A(gain_word, WORD, 4)    /* steady-state gain (WIRE_FORM_STEADY only) */                       \
+    F(bias_word, WORD)       /* removed before filtering, added back after */                      \
+    F(trend1_word, WORD)     /* units per second */                                                \
+    F(trend2_word, WORD)     /* units per second^2 */                                              \
+    F(dt_word, WORD)         /* sample period, seconds */
+
+/* The head every batch starts with; the words follow the message's own head. */
+#define WIRE_BATCH_HEAD_FIELDS(F, A)                                                               \
+    F(first_index, U32)      /* board sample index of words[0] */                                  \
+    F(count, U16)            /* words in the batch, 1..WIRE_MAX_SAMPLES */
+
+#define WIRE_SAMPLES_FIELDS(F, A) WIRE_BATCH_HEAD_FIELDS(F, A)
+
+#define WIRE_FILTERED_FIELDS(F, A)                                                                 \
+    WIRE_BATCH_HEAD_FIELDS(F, A)                                                                   \
+    F(cycles, U32)           /* modelled/measured CPU cycles spent filtering this batch */
+
+#define WIRE_ACK_FIELDS(F, A) F(acked_type, TYPE)
+#define WIRE_NAK_FIELDS(F, A) F(reason, NAK) F(expected_index, U32)
+#define WIRE_ERROR_FIELDS(F, A) F(code, ERR) F(detail, U32)
+
+#define WIRE_STATUS_FIELDS(F, A)                                                                   \
+    F(state, STATE)          /* WIRE_STATE_* */                                                    \
+    F(next_index, U32)       /* next sample index the board expects */                             \
+    F(frames_ok, U32)                                                                              \
+    F(crc_errors, U32)                                                                             \
+    F(framing_errors, U32)   /* COBS errors, overlong frames, garbage */                           \
+    F(fault_flags, U32)      /* latched numeric flags (C3X_FLAG_*) */                              \
+    F(boot_count, U32)
+
+/* Payload lengths in bytes, summed from the tables. */
+#define WIRE_SUM_F_(name, kind) + WIRE_W_##kind
+#define WIRE_SUM_A_(name, kind, n) + WIRE_W_##kind * (n)
+#define WIRE_LEN_OF(FIELDS) (0u FIELDS(WIRE_SUM_F_, WIRE_SUM_A_))
+#define WIRE_LEN_NONE           0xFFFFu          /* (message tables) that side never sends it */
+#define WIRE_LEN_EMPTY          0u
+#define WIRE_LEN_HELLO          WIRE_LEN_OF(WIRE_HELLO_FIELDS)           /* 21 */
+#define WIRE_LEN_CONFIGURE      WIRE_LEN_OF(WIRE_CONFIGURE_FIELDS)       /* 75 */
+#define WIRE_LEN_SAMPLES(n)     (WIRE_LEN_OF(WIRE_SAMPLES_FIELDS) + 4u * (n))   /* 6 + 4n */
+#define WIRE_LEN_FILTERED(n)    (WIRE_LEN_OF(WIRE_FILTERED_FIELDS) + 4u * (n))  /* 10 + 4n */
+#define WIRE_LEN_ACK            WIRE_LEN_OF(WIRE_ACK_FIELDS)             /* 1 */
+#define WIRE_LEN_NAK            WIRE_LEN_OF(WIRE_NAK_FIELDS)             /* 5 */
+#define WIRE_LEN_ERROR          WIRE_LEN_OF(WIRE_ERROR_FIELDS)           /* 5 */
+#define WIRE_LEN_STATUS         WIRE_LEN_OF(WIRE_STATUS_FIELDS)          /* 25 */
+
+/* A compile-time check in C89: a negative array size when cond is false. */
+#define WIRE_STATIC_ASSERT(name, cond) typedef char wire_static_assert_##name[(cond) ? 1 : -1]
 
 typedef struct wire_frame {
     unsigned version;
@@ -95,72 +212,50 @@ typedef struct wire_frame {
     dsp_u8 payload[WIRE_MAX_PAYLOAD];
 } wire_frame;
 
-typedef struct wire_hello {
-    dsp_u32 board_id;
-    dsp_u32 fw_version;     /* major << 16 | minor */
-    unsigned proto_version;
-    unsigned float_format;  /* WIRE_FLOAT_* */
-    unsigned max_batch;     /* samples per frame the board accepts, <= WIRE_MAX_SAMPLES */
-    unsigned max_state;     /* largest state dimension */
-    dsp_u32 boot_count;     /* increments at every board power-up / hardware reset (not at a RESET
-                               message); a change means the board rebooted */
-    dsp_u32 cpu_hz;
-} wire_hello;
-
-typedef struct wire_configure {
-    unsigned form;          /* WIRE_FORM_* */
-    unsigned p, q;          /* AR and MA orders, p <= 4, q <= 3 */
-    dsp_u32 phi_word[4];
-    dsp_u32 theta_word[3];
-    dsp_u32 q_word;         /* process noise variance sigma_a^2 */
-    dsp_u32 r_word;         /* measurement noise variance R */
-    dsp_u32 p0_word;        /* P(0) = p0 * I */
-    dsp_u32 gain_word[4];   /* steady-state gain (WIRE_FORM_STEADY only) */
-    dsp_u32 bias_word;      /* removed before filtering, added back after */
-    dsp_u32 trend1_word;    /* units per second */
-    dsp_u32 trend2_word;    /* units per second^2 */
-    dsp_u32 dt_word;        /* sample period, seconds */
-} wire_configure;
-
+#define WIRE_DECLARE_F_(name, kind) WIRE_T_##kind name;
+#define WIRE_DECLARE_A_(name, kind, n) WIRE_T_##kind name[n];
+typedef struct wire_hello { WIRE_HELLO_FIELDS(WIRE_DECLARE_F_, WIRE_DECLARE_A_) } wire_hello;
+typedef struct wire_configure { WIRE_CONFIGURE_FIELDS(WIRE_DECLARE_F_, WIRE_DECLARE_A_) } wire_configure;
 typedef struct wire_samples {
-    dsp_u32 first_index;    /* board sample index of words[0] */
-    unsigned count;
+    WIRE_SAMPLES_FIELDS(WIRE_DECLARE_F_, WIRE_DECLARE_A_)
     dsp_u32 words[WIRE_MAX_SAMPLES];
 } wire_samples;
-
 typedef struct wire_filtered {
-    dsp_u32 first_index;
-    unsigned count;
-    dsp_u32 cycles;         /* modelled/measured CPU cycles spent filtering this batch */
+    WIRE_FILTERED_FIELDS(WIRE_DECLARE_F_, WIRE_DECLARE_A_)
     dsp_u32 words[WIRE_MAX_SAMPLES];
 } wire_filtered;
+typedef struct wire_ack { WIRE_ACK_FIELDS(WIRE_DECLARE_F_, WIRE_DECLARE_A_) } wire_ack;
+typedef struct wire_nak { WIRE_NAK_FIELDS(WIRE_DECLARE_F_, WIRE_DECLARE_A_) } wire_nak;
+typedef struct wire_error { WIRE_ERROR_FIELDS(WIRE_DECLARE_F_, WIRE_DECLARE_A_) } wire_error;
+typedef struct wire_status { WIRE_STATUS_FIELDS(WIRE_DECLARE_F_, WIRE_DECLARE_A_) } wire_status;
 
-typedef struct wire_ack   { unsigned acked_type; } wire_ack;
-typedef struct wire_nak   { unsigned reason; dsp_u32 expected_index; } wire_nak;
-typedef struct wire_error { unsigned code; dsp_u32 detail; } wire_error;
+/* ---- results: X(NAME, code, "text"), in ascending order ---- */
+#define WIRE_RESULTS(X)                                                                            \
+    X(E_TYPE,    -9, "wrong type")  /* unknown type, or unpack/pack_empty called for another type */ \
+    X(E_RANGE,   -8, "field out of range")  /* pack: a field value does not fit its wire width */  \
+    X(E_SPACE,   -7, "no space")            /* encoder: output buffer too small */                 \
+    X(E_VERSION, -6, "foreign protocol version")                                                   \
+    X(E_LENGTH,  -5, "length mismatch")  /* header len disagrees with frame size, or payload       \
+                                            wrong for type */                                      \
+    X(E_SHORT,   -4, "short frame")      /* frame shorter than header + crc */                     \
+    X(E_OVERFLOW, -3, "overlong frame")  /* frame (delimiter included) longer than                 \
+                                            WIRE_MAX_ENCODED */                                    \
+    X(E_COBS,    -2, "COBS error")                                                                 \
+    X(E_CRC,     -1, "CRC error")                                                                  \
+    X(OK,         0, "ok")                                                                         \
+    X(NEED_MORE,  1, "need more")  /* decoder: no complete frame yet */
+#define WIRE_ENUM_RESULT_(NAME, code, text) WIRE_##NAME = code,
+enum wire_result { WIRE_RESULTS(WIRE_ENUM_RESULT_) WIRE_RESULT_END };
 
-typedef struct wire_status {
-    unsigned state;         /* WIRE_STATE_* */
-    dsp_u32 next_index;     /* next sample index the board expects */
-    dsp_u32 frames_ok;
-    dsp_u32 crc_errors;
-    dsp_u32 framing_errors; /* COBS errors, overlong frames, garbage */
-    dsp_u32 fault_flags;    /* latched numeric flags (C3X_FLAG_*) */
-    dsp_u32 boot_count;
-} wire_status;
-
-/* ---- results ---- */
-#define WIRE_OK              0
-#define WIRE_NEED_MORE       1   /* decoder: no complete frame yet */
-#define WIRE_E_CRC          -1
-#define WIRE_E_COBS         -2
-#define WIRE_E_OVERFLOW     -3   /* frame (delimiter included) longer than WIRE_MAX_ENCODED */
-#define WIRE_E_SHORT        -4   /* frame shorter than header + crc */
-#define WIRE_E_LENGTH       -5   /* header len disagrees with frame size, or payload wrong for type */
-#define WIRE_E_VERSION      -6
-#define WIRE_E_SPACE        -7   /* encoder: output buffer too small */
-#define WIRE_E_RANGE        -8   /* pack: a field value does not fit its wire width (u8/u16) */
-#define WIRE_E_TYPE         -9   /* unknown type, or unpack/pack_empty called for another type */
+/* ---- names (wire_names.c; host-side: the board build need not link that file) ----
+ * The "text" of the value in its table; "unknown" for a value outside it (never NULL). */
+const char *wire_type_name(unsigned type);
+const char *wire_float_format_name(unsigned float_format);
+const char *wire_form_name(unsigned form);
+const char *wire_nak_name(unsigned reason);
+const char *wire_error_name(unsigned code);
+const char *wire_state_name(unsigned state);
+const char *wire_result_name(int result);
 
 /* CRC-32/ISO-HDLC, incremental: crc = wire_crc32_update(0xFFFFFFFF, ...) ^ 0xFFFFFFFF, or use wire_crc32. */
 dsp_u32 wire_crc32_update(dsp_u32 crc, const dsp_u8 *data, size_t len);
