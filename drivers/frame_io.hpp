@@ -1,5 +1,6 @@
 // C++ helpers over the C wire codec (dsp-bridge/wire/wire.h): encode a frame into bytes, and
 // a stream decoder that turns received bytes into frames and counts what it had to throw away.
+// The names of types, results and codes are the wire's own (wire_type_name, wire_result_name...).
 // Pure: no I/O. Not thread-safe (one decoder per reading thread).
 #pragma once
 
@@ -7,15 +8,12 @@
 #include <span>
 #include <vector>
 
-extern "C" {
-#include "wire.h"
-}
+#include "wire_frames.hpp"
 
 namespace drivers {
 
-// COBS-encoded frame with its 0x00 delimiter. Throws std::logic_error if the frame is malformed
-// (a header field out of range): frames the host builds are always well-formed.
-std::vector<std::uint8_t> encode_frame(const wire_frame& frame);
+// COBS-encoded frame with its 0x00 delimiter (throws std::logic_error on a malformed header).
+using dsp::wire::encode_frame;
 
 struct DecodeEvent {
   int result;         // WIRE_OK or a WIRE_E_* code
@@ -56,8 +54,5 @@ class FrameDecoder {
   wire_frame frame_{};
   std::uint64_t frames_ok_ = 0, crc_errors_ = 0, framing_errors_ = 0, dropped_before_reset_ = 0;
 };
-
-const char* wire_type_name(unsigned type) noexcept;
-const char* wire_result_name(int result) noexcept;
 
 }  // namespace drivers

@@ -87,21 +87,10 @@ std::string describe_frame(int decode_result, const wire_frame& f) {
   else if (f.type == WIRE_FILTERED && wire_unpack_filtered(&f, &filtered) == WIRE_OK)
     s += fmt::format(" first_index {} count {} cycles {}", filtered.first_index, filtered.count, filtered.cycles);
   else if (f.type == WIRE_NAK && wire_unpack_nak(&f, &nak) == WIRE_OK)
-    s += fmt::format(" {} expected_index {}", nak.reason == WIRE_NAK_STALE ? "STALE" : "GAP", nak.expected_index);
+    s += fmt::format(" {} expected_index {}", wire_nak_name(nak.reason), nak.expected_index);
   else if (f.type == WIRE_ERROR && wire_unpack_error(&f, &error) == WIRE_OK)
     s += fmt::format(" {} detail {}", wire_error_name(error.code), error.detail);
   return s;
-}
-
-const char* wire_error_name(unsigned code) noexcept {
-  switch (code) {
-    case WIRE_ERR_NOT_CONFIGURED: return "NOT_CONFIGURED";
-    case WIRE_ERR_BAD_CONFIG: return "BAD_CONFIG";
-    case WIRE_ERR_BAD_MESSAGE: return "BAD_MESSAGE";
-    case WIRE_ERR_VERSION: return "VERSION";
-    case WIRE_ERR_NUMERIC: return "NUMERIC";
-    default: return "unknown";
-  }
 }
 
 Error version_mismatch(unsigned board_version) {

@@ -86,7 +86,6 @@ std::optional<wire_hello> boot_hello(const wire_frame& frame) noexcept;
 // One line naming a frame for traces: "SAMPLES seq 12 first_index 96 count 32".
 std::string describe_frame(int decode_result, const wire_frame& frame);
 
-const char* wire_error_name(unsigned code) noexcept;
 Error version_mismatch(unsigned board_version);
 
 // The retransmission timeout of RFC 6298 section 2 (alpha 1/8, beta 1/4, K 4, clock granularity

@@ -128,19 +128,19 @@ Expected<BoardInfo, Error> LinkSession::handshake() {
   if (!reply) return unexpected(reply.error());
   auto h = hello_reply(*reply, t_.describe());
   if (!h) return unexpected(h.error());
-  board_ = BoardInfo{h->board_id, h->fw_version, h->proto_version, h->float_format, h->max_batch, h->max_state,
-                     h->boot_count, h->cpu_hz};
+  board_ = copy_hello_fields<BoardInfo>(*h);
   have_board_ = true;
   return board_;
 }
 
-Expected<void, Error> LinkSession::configure(const wire_configure& config) {
+Expected<void, Error> LinkSession::configure(const FilterConfig& config) {
+  const wire_configure w = copy_configure_fields<wire_configure>(config);
   wire_frame f{};
-  if (wire_pack_configure(&f, &config) != WIRE_OK)
+  if (wire_pack_configure(&f, &w) != WIRE_OK)
     return unexpected(make_error(ErrorKind::bad_config, "CONFIGURE: a field does not fit its wire width"));
   auto reply = request(f, "CONFIGURE");
   if (!reply) return unexpected(reply.error());
-  auto accepted = configure_reply(*reply, config);
+  auto accepted = configure_reply(*reply, w);
   if (accepted) config_ = config;
   return accepted;
 }
@@ -153,12 +153,14 @@ Expected<void, Error> LinkSession::reset() {
   return reset_reply(*reply);
 }
 
-Expected<wire_status, Error> LinkSession::status() {
+Expected<BoardStatus, Error> LinkSession::status() {
   wire_frame f{};
   wire_pack_empty(&f, WIRE_STATUS);
   auto reply = request(f, "STATUS");
   if (!reply) return unexpected(reply.error());
-  return status_reply(*reply);
+  auto s = status_reply(*reply);
+  if (!s) return unexpected(s.error());
+  return copy_status_fields<BoardStatus>(*s);
 }
 
 StreamPlan LinkSession::stream_plan() const {

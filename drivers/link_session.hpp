@@ -21,6 +21,7 @@
 
 #include <spdlog/fwd.h>
 
+#include "drivers/board_types.hpp"
 #include "drivers/errors.hpp"
 #include "drivers/expected.hpp"
 #include "drivers/frame_io.hpp"
@@ -31,7 +32,7 @@ namespace drivers {
 
 struct SessionOptions {
   unsigned batch_samples = 32;       // samples per SAMPLES frame (clamped to the board's max_batch)
-  unsigned window_frames = 8;        // SAMPLES frames in flight (<= WIRE_REPLY_CACHE)
+  unsigned window_frames = 8;        // SAMPLES frames in flight (<= kReplyCacheDepth)
   int request_timeout_ms = 300;      // per try of a control request (HELLO, CONFIGURE, RESET, STATUS)
   int request_tries = 6;             // tries of a control request before giving up
   int boot_quiet_ms = 60;            // handshake: drain boot noise until the line is quiet this long
@@ -55,17 +56,6 @@ struct SessionOptions {
   double overrun_deadline_ms = 0;
 };
 
-struct BoardInfo {
-  std::uint32_t board_id = 0;
-  std::uint32_t fw_version = 0;
-  unsigned proto_version = 0;
-  unsigned float_format = 0;
-  unsigned max_batch = 0;
-  unsigned max_state = 0;
-  std::uint32_t boot_count = 0;
-  std::uint32_t cpu_hz = 0;
-};
-
 // Called from stream()'s thread whenever the contiguous output grows: (samples_done, total).
 using ProgressFn = std::function<void(std::size_t, std::size_t)>;
 
@@ -79,10 +69,10 @@ class LinkSession {
   // Drains boot noise, sends HELLO, checks the protocol version (a mismatch names both).
   Expected<BoardInfo, Error> handshake();
   // CONFIGURE: ACK, or an error naming the board's BAD_CONFIG detail. Remembered for restarts.
-  Expected<void, Error> configure(const wire_configure& config);
+  Expected<void, Error> configure(const FilterConfig& config);
   // RESET: filter state and the board's sample index back to 0.
   Expected<void, Error> reset();
-  Expected<wire_status, Error> status();
+  Expected<BoardStatus, Error> status();
 
   // Streams input_words through the configured board into output_words (same size). The board's
   // sample index must be 0 (after configure() or reset()). Success: the run's LinkStats (with
@@ -112,7 +102,7 @@ class LinkSession {
   SessionOptions opt_;
   BoardInfo board_{};
   bool have_board_ = false;
-  std::optional<wire_configure> config_;
+  std::optional<FilterConfig> config_;
   FrameDecoder decoder_;
   SeqCounter seq_;
   Traffic traffic_{};

@@ -10,7 +10,6 @@
 #include "rig/core/phases.hpp"
 #include "rig/core/run_sinks.hpp"
 #include "rig/core/runner.hpp"
-#include "wire.h"
 
 namespace {
 
@@ -33,7 +32,7 @@ struct Prepared {
     capture.stats.batch_samples = 128;
     capture.stats.board_cycles_per_batch_mean = 6000;
     capture.end_fault_flags = 0;
-    board.float_format = WIRE_FLOAT_C3X;
+    board.float_format = drivers::FloatFormat::c3x;
     board.cpu_hz = 150'000'000;
   }
 };

@@ -17,7 +17,6 @@
 
 extern "C" {
 #include "c3x_float.h"
-#include "wire.h"
 }
 
 namespace {
@@ -26,9 +25,9 @@ constexpr double kBaud = 115200;
 constexpr double kLineBytesPerS = kBaud / 10;           // 8N1: 10 bits per byte
 constexpr double kSampleCapacity = kLineBytesPerS / 4;  // 2880 samples/s
 
-wire_configure config() {
-  wire_configure c{};
-  c.form = WIRE_FORM_PAPER;
+drivers::FilterConfig config() {
+  drivers::FilterConfig c{};
+  c.form = drivers::FilterForm::paper;
   c.p = 2;
   c.q = 1;
   c.phi_word[0] = c3x_from_double(1.023);

@@ -5,30 +5,13 @@
 
 namespace vc33 {
 
-const char* arith_name(Arith a) {
-  switch (a) {
-    case Arith::c3x: return "c3x";
-    case Arith::ieee32: return "ieee32";
-    case Arith::dbl: return "double";
-  }
-  return "?";
-}
+const char* arith_name(Arith a) { return wire_float_format_name(core_ops(a)->float_format); }
 
-const char* wire_type_name(unsigned type) {
-  switch (type) {
-    case WIRE_HELLO: return "HELLO";
-    case WIRE_CONFIGURE: return "CONFIGURE";
-    case WIRE_RESET: return "RESET";
-    case WIRE_SAMPLES: return "SAMPLES";
-    case WIRE_FILTERED: return "FILTERED";
-    case WIRE_ACK: return "ACK";
-    case WIRE_NAK: return "NAK";
-    case WIRE_ERROR: return "ERROR";
-    case WIRE_STATUS: return "STATUS";
-    default: return "UNKNOWN";
-  }
+std::optional<Arith> arith_from_name(std::string_view name) {
+  for (const Arith a : {Arith::c3x, Arith::ieee32, Arith::dbl})
+    if (name == arith_name(a)) return a;
+  return std::nullopt;
 }
-
 
 Board::Board(BoardOptions options, std::shared_ptr<spdlog::logger> log)
     : opt_(std::move(options)), log_(std::move(log)), ops_(core_ops(opt_.arith)) {
@@ -208,26 +191,19 @@ void Board::hal_trace(void* ctx, int event, const wire_frame* frame, long detail
       }
       break;
     case FW_TRACE_RX_BROKEN:
-      log.warn("rx broken frame ({}), dropped", detail == WIRE_E_CRC       ? "CRC error"
-                                                : detail == WIRE_E_COBS    ? "COBS error"
-                                                : detail == WIRE_E_OVERFLOW ? "overlong"
-                                                : detail == WIRE_E_SHORT   ? "too short"
-                                                : detail == WIRE_E_LENGTH  ? "length mismatch"
-                                                : detail == WIRE_E_VERSION ? "foreign version"
-                                                                           : "framing error");
+      log.warn("rx broken frame ({}), dropped", wire_result_name(static_cast<int>(detail)));
       break;
     case FW_TRACE_TX_FRAME:
       ++self->frames_out_;
       if (frame->type == WIRE_ERROR) {
         wire_error e{};
         if (wire_unpack_error(frame, &e) == WIRE_OK) {
-          log.info("tx ERROR code {} detail {:#x} seq {}", e.code, e.detail, frame->seq);
+          log.info("tx ERROR {} detail {:#x} seq {}", wire_error_name(e.code), e.detail, frame->seq);
         }
       } else if (frame->type == WIRE_NAK) {
         wire_nak k{};
         if (wire_unpack_nak(frame, &k) == WIRE_OK && log.should_log(spdlog::level::debug)) {
-          log.debug("tx NAK {} expected_index {} seq {}", k.reason == WIRE_NAK_GAP ? "GAP" : "STALE",
-                    k.expected_index, frame->seq);
+          log.debug("tx NAK {} expected_index {} seq {}", wire_nak_name(k.reason), k.expected_index, frame->seq);
         }
       } else if (log.should_log(spdlog::level::trace)) {
         log.trace("tx {} seq {} len {}", wire_type_name(frame->type), frame->seq, frame->len);

@@ -10,6 +10,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <spdlog/logger.h>
@@ -131,7 +132,8 @@ class Board {
 // time point cannot overflow.
 std::chrono::nanoseconds cpu_time(std::uint64_t cycles, std::uint32_t cpu_hz);
 
+// The arithmetic's name: its table's float format ("c3x", "ieee32", "double"), as --arith takes it.
 const char* arith_name(Arith a);
-const char* wire_type_name(unsigned type);
+std::optional<Arith> arith_from_name(std::string_view name);
 
 }  // namespace vc33

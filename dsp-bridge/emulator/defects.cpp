@@ -203,7 +203,7 @@ DefectiveFilter::DefectiveFilter(Arith arith, const Defects& defects, std::uint3
       cpu_hz_(cpu_hz),
       sample_rate_hz_(sample_rate_hz) {
   if (defects.ieee_as_c3x) shadow_ = &fw_kf_ops_c3x;
-  ops_.float_format = defects.ieee_as_c3x ? WIRE_FLOAT_C3X : inner_->float_format;
+  ops_.float_format = defects.ieee_as_c3x ? static_cast<unsigned>(WIRE_FLOAT_C3X) : inner_->float_format;
   ops_.max_state = inner_->max_state;
   ops_.configure = &DefectiveFilter::op_configure;
   ops_.reset = &DefectiveFilter::op_reset;

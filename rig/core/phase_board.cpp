@@ -12,24 +12,6 @@
 namespace rig::core {
 namespace {
 
-wire_configure to_wire(const kf_config& k) {
-  wire_configure w{};
-  w.form = k.form;
-  w.p = k.p;
-  w.q = k.q;
-  for (int i = 0; i < 4; ++i) w.phi_word[i] = k.phi_word[i];
-  for (int i = 0; i < 3; ++i) w.theta_word[i] = k.theta_word[i];
-  w.q_word = k.q_word;
-  w.r_word = k.r_word;
-  w.p0_word = k.p0_word;
-  for (int i = 0; i < 4; ++i) w.gain_word[i] = k.gain_word[i];
-  w.bias_word = k.bias_word;
-  w.trend1_word = k.trend1_word;
-  w.trend2_word = k.trend2_word;
-  w.dt_word = k.dt_word;
-  return w;
-}
-
 drivers::SessionOptions session_options(const Scenario& sc, const std::string& port, std::size_t samples) {
   drivers::SessionOptions so;
   // The handshake drains boot noise until the line has been quiet boot_quiet_ms (60 ms by
@@ -120,7 +102,7 @@ BoardLink connect_phase(const Scenario& sc, const Plan& plan, const ConnectOptio
   auto hello = link.session->handshake();
   if (!hello) fail(Phase::connect, "handshake", hello.error());
   link.board = hello.value();
-  auto configured = link.session->configure(to_wire(plan.design.config));
+  auto configured = link.session->configure(drivers::filter_config(plan.design.config));
   if (!configured) fail(Phase::connect, "configure", configured.error());
   return link;
 }

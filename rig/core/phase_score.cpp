@@ -16,7 +16,6 @@
 #include "rig/core/metric_registry.hpp"
 #include "rig/core/phases.hpp"
 #include "rig/core/scoring.hpp"
-#include "wire.h"
 
 namespace rig::core {
 namespace {
@@ -86,14 +85,14 @@ void score_conformance(const ScoreInput& in, const Series& s, MetricSheet& sheet
             {{"worst_index", dev.worst_index}, {"board", s.filtered[dev.worst_index]}, {"reference", ref[dev.worst_index]}});
   sheet.add("rms_reference_deviation", dev.rms);
 
-  const unsigned format = in.board.float_format;
-  if (format != WIRE_FLOAT_C3X && format != WIRE_FLOAT_IEEE32) {
+  const drivers::FloatFormat format = in.board.float_format;
+  if (format != drivers::FloatFormat::c3x && format != drivers::FloatFormat::ieee32) {
     const std::string why = "no bit-exact model of a double board";
     sheet.not_measured("modelled_mismatch", why);
     sheet.not_measured("convergence_samples", why);
     return;
   }
-  dsp::filter::ModelledFilter modelled(in.plan.design.config, format == WIRE_FLOAT_C3X ? dsp::filter::Arithmetic::c3x
+  dsp::filter::ModelledFilter modelled(in.plan.design.config, format == drivers::FloatFormat::c3x ? dsp::filter::Arithmetic::c3x
                                                                                         : dsp::filter::Arithmetic::ieee32);
   const auto& gain = in.plan.design.gain;
   const unsigned n_state = in.plan.design.n;

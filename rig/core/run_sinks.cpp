@@ -9,7 +9,6 @@
 #include "rig/core/metric_registry.hpp"
 #include "rig/db/run_json.hpp"
 #include "rig/support/errors.hpp"
-#include "wire.h"
 
 namespace rig::core {
 namespace {
@@ -28,14 +27,7 @@ const char* status_word(RunOutcome::Status s) {
   }
 }
 
-std::string board_float_format(const drivers::BoardInfo& b) {
-  switch (b.float_format) {
-    case WIRE_FLOAT_C3X: return "c3x";
-    case WIRE_FLOAT_IEEE32: return "ieee32";
-    case WIRE_FLOAT_DOUBLE: return "double";
-    default: return fmt::format("unknown({})", b.float_format);
-  }
-}
+std::string board_float_format(const drivers::BoardInfo& b) { return drivers::to_string(b.float_format); }
 
 std::string xml_escape(const std::string& s) {
   std::string r;

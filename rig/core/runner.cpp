@@ -15,7 +15,6 @@
 #include "rig/core/run_sinks.hpp"
 #include "rig/db/run_json.hpp"
 #include "rig/support/errors.hpp"
-#include "wire.h"
 
 namespace rig::core {
 namespace {
@@ -26,15 +25,6 @@ double process_cpu_seconds() {
   timespec ts{};
   ::clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
-
-std::string float_format_name(unsigned f) {
-  switch (f) {
-    case WIRE_FLOAT_C3X: return "c3x";
-    case WIRE_FLOAT_IEEE32: return "ieee32";
-    case WIRE_FLOAT_DOUBLE: return "double";
-    default: return fmt::format("unknown({})", f);
-  }
 }
 
 }  // namespace
@@ -99,7 +89,7 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& options, const Run
     co.open_transport = env.open_transport;
     BoardLink link = timed(Phase::connect, [&] { return connect_phase(sc, plan, co); });
     out.board = fmt::format("board {} fw {} {}", link.board.board_id, rig::db::fw_version_string(link.board.fw_version),
-                            float_format_name(link.board.float_format));
+                            drivers::to_string(link.board.float_format));
     phase = Phase::record;
     for (RunSink* sink : env.sinks) sink->begin(sc, RunStart{co.port, link.board});
     const Capture cap = timed(Phase::stream, [&] { return stream_phase(link, plan, options.progress); });

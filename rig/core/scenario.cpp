@@ -236,9 +236,11 @@ SignalSpec read_signal(TableReader& r) {
 
 FilterSpec read_filter(TableReader& r, const fs::path& file, const fs::path& shared_dir) {
   FilterSpec f;
-  std::string form = r.one_of("form", "", {"paper", "arma", "steady"});
-  if (form.empty()) r.fail(nullptr, "form", "required: \"paper\", \"arma\" or \"steady\"");
-  f.form = form == "paper" ? FilterSpec::Form::Paper : form == "arma" ? FilterSpec::Form::Arma : FilterSpec::Form::Steady;
+  const auto form_name = r.string("form");
+  if (!form_name) r.fail(nullptr, "form", "required: " + drivers::filter_form_names());
+  const auto form = drivers::filter_form_from_name(*form_name);
+  if (!form) r.fail(r.find("form"), "form", fmt::format("expected one of {}, got \"{}\"", drivers::filter_form_names(), *form_name));
+  f.form = *form;
   f.model = r.string("model").value_or("fit");
   if (f.model != "fit" && f.model != "paper") f.model = resolve_path(f.model, file, shared_dir).string();
   f.fit = r.string("fit").value_or("ARMA(2,1)");
@@ -298,10 +300,13 @@ LinkSpec read_link(TableReader& r, const fs::path& file) {
   LinkSpec l;
   l.port = r.string("port").value_or("emulator");
   l.baud = static_cast<int>(r.integer_at_least("baud", 0, 0));
-  l.batch = static_cast<int>(r.integer_at_least("batch", 128, 1));
-  if (l.batch > 128) r.fail(r.find("batch"), "batch", fmt::format("must be <= 128 (WIRE_MAX_SAMPLES), got {}", l.batch));
-  l.window = static_cast<int>(r.integer_at_least("window", 8, 1));
-  if (l.window > 16) r.fail(r.find("window"), "window", fmt::format("must be <= 16 (the board's reply cache), got {}", l.window));
+  l.batch = static_cast<int>(r.integer_at_least("batch", l.batch, 1));
+  if (l.batch > static_cast<int>(drivers::kMaxBatchSamples))
+    r.fail(r.find("batch"), "batch", fmt::format("must be <= {} (samples per frame), got {}", drivers::kMaxBatchSamples, l.batch));
+  l.window = static_cast<int>(r.integer_at_least("window", l.window, 1));
+  if (l.window > static_cast<int>(drivers::kReplyCacheDepth))
+    r.fail(r.find("window"), "window",
+           fmt::format("must be <= {} (the board's reply cache), got {}", drivers::kReplyCacheDepth, l.window));
   l.timeout_ms = static_cast<int>(r.integer_at_least("timeout_ms", 1000, 1));
   l.run_timeout_s = static_cast<int>(r.integer_at_least("run_timeout_s", 0, 0));
   if (const toml::array* args = r.array("emulator_args")) {

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "drivers/board_types.hpp"
 #include "rig/core/metric_registry.hpp"
 
 namespace rig::core {
@@ -59,8 +60,8 @@ struct ScoringSpec {
 };
 
 struct FilterSpec {
-  enum class Form { Paper, Arma, Steady };
-  Form form = Form::Paper;
+  using Form = drivers::FilterForm;  // the board's forms (paper, arma, steady), names and values
+  Form form = Form::paper;
   std::string model = "fit";          // "fit" (fit the source), "paper", or a model file
   std::string fit = "ARMA(2,1)";      // order fitted when model = "fit"
   // Q = sigma_a^2: "model" takes the model's innovation variance, else q_value.

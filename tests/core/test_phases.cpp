@@ -7,7 +7,6 @@
 
 #include "c3x_float.h"
 #include "rig/core/phases.hpp"
-#include "wire.h"
 #include "rig/core/scenario.hpp"
 #include "rig/core/scoring.hpp"
 
@@ -135,7 +134,7 @@ TEST(Phases, ConstantOutputShowsTheCalibrationError) {
   cap.output_words.assign(plan.input_words.size(), plan.design.config.bias_word);
   cap.stats.batch_samples = 128;
   drivers::BoardInfo board;
-  board.float_format = WIRE_FLOAT_C3X;
+  board.float_format = drivers::FloatFormat::c3x;
   board.cpu_hz = 150000000;
   const Scores scores = score_phase(ScoreInput{sc, src, cal, plan, cap, board});
   long double sum = 0;

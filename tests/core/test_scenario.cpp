@@ -65,7 +65,7 @@ TEST(Scenario, PaperScenarioStatesThePapersCriteria) {
   EXPECT_EQ(s.source.kind, rig::core::SourceSpec::Kind::Synth);
   EXPECT_EQ(s.source.samples, 100000u);
   EXPECT_DOUBLE_EQ(s.source.bias, 2.4899);
-  EXPECT_EQ(s.filter.form, rig::core::FilterSpec::Form::Paper);
+  EXPECT_EQ(s.filter.form, rig::core::FilterSpec::Form::paper);
   bool has_vr = false;
   for (const auto& c : s.acceptance)
     if (c.metric == "variance_reduction") {

@@ -20,9 +20,9 @@ extern "C" {
 namespace drivers_test {
 
 // The paper's filter (phi = 1.023, -0.042; theta = -0.997) with R/Q = 10.
-inline wire_configure paper_config() {
-  wire_configure c{};
-  c.form = WIRE_FORM_PAPER;
+inline drivers::FilterConfig paper_config() {
+  drivers::FilterConfig c{};
+  c.form = drivers::FilterForm::paper;
   c.p = 2;
   c.q = 1;
   c.phi_word[0] = c3x_from_double(1.023);

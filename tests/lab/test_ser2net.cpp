@@ -79,7 +79,7 @@ lab_test::ExportOptions export_options(const fs::path& dir, Protocol p) {
 }
 
 // The paper filter and reproducible gyro-like input (the drivers tests' own helpers).
-wire_configure paper_config() { return drivers_test::paper_config(); }
+drivers::FilterConfig paper_config() { return drivers_test::paper_config(); }
 std::vector<std::uint32_t> input_words(std::size_t n) { return drivers_test::drift_words(n, 2007); }
 
 // LinkSession::stream()'s result is changing with the link rewrite (a StreamResult with ok/error,
