@@ -73,6 +73,8 @@ endif()
 set(RIG_VERSION_STRING "${PROJECT_VERSION}+${RIG_GIT_DESCRIBE}")
 
 # ---- modules; dependencies point one way: dsp-bridge <- drivers <- rig <- reports/cli ----
+# hostio (pty, raw tty, TCP) sits below both the emulator and drivers; board code never uses it.
+add_subdirectory(hostio)
 add_subdirectory(dsp-bridge)
 add_subdirectory(drivers)
 add_subdirectory(rig)

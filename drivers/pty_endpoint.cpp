@@ -1,14 +1,12 @@
 #include "drivers/pty_endpoint.hpp"
 
-#include <fcntl.h>
-#include <stdlib.h>
 #include <unistd.h>
-
-#include <cerrno>
 
 #include <fmt/format.h>
 
 #include "drivers/detail/fd_io.hpp"
+#include "hostio/error.hpp"
+#include "hostio/pty.hpp"
 
 namespace drivers {
 
@@ -16,29 +14,16 @@ PtyEndpoint::~PtyEndpoint() { close(); }
 
 OpenResult PtyEndpoint::open() {
   if (is_open()) return {};
-  const int master = ::posix_openpt(O_RDWR | O_NOCTTY | O_CLOEXEC);
-  if (master < 0) return unexpected(make_error(ErrorKind::io, "posix_openpt: " + detail::errno_text(errno)));
-  char name[128];
-  if (::grantpt(master) != 0 || ::unlockpt(master) != 0 || ::ptsname_r(master, name, sizeof name) != 0) {
-    const int err = errno;
-    ::close(master);
-    return unexpected(make_error(ErrorKind::io, "preparing the pty: " + detail::errno_text(err)));
+  hostio::Pty pty;
+  try {
+    // Raw on the slave side too: the line discipline lives there. A client re-applies its own settings.
+    pty = hostio::open_pty(115200);
+  } catch (const hostio::Error& e) {
+    return unexpected(make_error(ErrorKind::io, fmt::format("creating a pty: {}: {}", e.operation(), detail::errno_text(e.errno_value()))));
   }
-  const int slave = ::open(name, O_RDWR | O_NOCTTY | O_CLOEXEC);
-  if (slave < 0) {
-    const int err = errno;
-    ::close(master);
-    return unexpected(make_error(ErrorKind::io, fmt::format("opening {}: {}", name, detail::errno_text(err))));
-  }
-  // Raw on the slave side: the line discipline lives there. A client re-applies its own settings.
-  if (const std::string why = make_tty_raw(slave, 115200); !why.empty()) {
-    ::close(slave);
-    ::close(master);
-    return unexpected(make_error(ErrorKind::io, fmt::format("configuring {}: {}", name, why)));
-  }
-  slave_keepalive_fd_ = slave;
-  slave_path_ = name;
-  master_ = TtyTransport::from_fd(master, fmt::format("pty master of {}", name), /*make_raw=*/false);
+  slave_keepalive_fd_ = pty.slave.release();
+  slave_path_ = pty.slave_path;
+  master_ = TtyTransport::from_fd(pty.master.release(), fmt::format("pty master of {}", slave_path_), /*make_raw=*/false);
   return {};
 }
 

@@ -5,6 +5,8 @@
 
 #include <fmt/format.h>
 
+#include "hostio/tcp.hpp"
+
 namespace drivers {
 
 namespace {
@@ -37,7 +39,7 @@ Rfc2217Transport::Rfc2217Transport(std::string host, std::string port, rfc2217::
 Rfc2217Transport::~Rfc2217Transport() { close(); }
 
 std::string Rfc2217Transport::describe() const {
-  return fmt::format("rfc2217://{}:{} {}", host_, port_, rfc2217::to_string(settings_));
+  return fmt::format("rfc2217://{} {}", hostio::join_host_port(host_, port_), rfc2217::to_string(settings_));
 }
 
 bool Rfc2217Transport::is_open() const noexcept { return tcp_.is_open(); }
@@ -143,8 +145,8 @@ OpenResult Rfc2217Transport::open() {
     if (!heard)
       return fail(ErrorKind::timeout,
                   fmt::format("no telnet negotiation within {} ms ({} bytes received, none of them telnet): is it a raw "
-                              "TCP port? Use tcp://{}:{} for those",
-                              connect_timeout_ms_, raw_seen, host_, port_));
+                              "TCP port? Use tcp://{} for those",
+                              connect_timeout_ms_, raw_seen, hostio::join_host_port(host_, port_)));
     return fail(ErrorKind::timeout, fmt::format("the RFC 2217 negotiation did not finish within {} ms (settings {} not all "
                                                 "confirmed)",
                                                 connect_timeout_ms_, rfc2217::to_string(settings_)));

@@ -1,12 +1,12 @@
 #include "drivers/tcp_transport.hpp"
 
-#include <boost/asio/connect.hpp>
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/ip/tcp.hpp>
 #include <fmt/format.h>
 
 #include "drivers/detail/fd_io.hpp"
 #include "drivers/port_lock.hpp"
+#include "hostio/tcp.hpp"
 
 namespace drivers {
 
@@ -28,47 +28,26 @@ TcpTransport::~TcpTransport() { close(); }
 
 OpenResult TcpTransport::open() {
   if (is_open()) return {};
+  const std::string url = describe();
   // Locked before connecting: a second connection can disturb the first (ser2net's kickolduser).
-  auto lock = PortLock::acquire(network_lock_key(host_, port_), fmt::format("{}:{}", host_, port_));
+  auto lock = PortLock::acquire(network_lock_key(host_, port_), hostio::join_host_port(host_, port_));
   if (!lock) return unexpected(lock.error());
-  auto& io = impl_->io;
-  io.restart();
-  boost::system::error_code result = asio::error::would_block;
-  tcp::resolver resolver(io);
-  tcp::resolver::results_type endpoints;
-  resolver.async_resolve(host_, port_, [&](const boost::system::error_code& ec, tcp::resolver::results_type r) {
-    if (ec) {
-      result = ec;
-      return;
-    }
-    endpoints = std::move(r);
-    asio::async_connect(impl_->socket, endpoints,
-                        [&](const boost::system::error_code& ec2, const tcp::endpoint&) { result = ec2; });
-  });
-  io.run_for(std::chrono::milliseconds(connect_timeout_ms_));
-  if (result == asio::error::would_block) {
-    boost::system::error_code ignored;
-    impl_->socket.close(ignored);
-    resolver.cancel();
-    io.restart();
-    io.poll();  // let the cancelled handlers run before locals go away
-    return unexpected(make_error(ErrorKind::timeout, fmt::format("cannot connect to tcp://{}:{}: no answer within {} ms",
-                                                                 host_, port_, connect_timeout_ms_)));
-  }
+  const boost::system::error_code result =
+      hostio::tcp_connect(impl_->io, impl_->socket, host_, port_, std::chrono::milliseconds(connect_timeout_ms_));
+  if (result == asio::error::timed_out)
+    return unexpected(make_error(ErrorKind::timeout,
+                                 fmt::format("cannot connect to {}: no answer within {} ms", url, connect_timeout_ms_)));
   if (result) {
-    boost::system::error_code ignored;
-    impl_->socket.close(ignored);
     const ErrorKind kind = (result == asio::error::host_not_found || result == asio::error::connection_refused)
                                ? ErrorKind::not_found
                                : ErrorKind::io;
-    return unexpected(make_error(kind, fmt::format("cannot connect to tcp://{}:{}: {}", host_, port_, result.message())));
+    return unexpected(make_error(kind, fmt::format("cannot connect to {}: {}", url, result.message())));
   }
   boost::system::error_code ec;
-  impl_->socket.set_option(tcp::no_delay(true), ec);  // frames are small and latency matters
   impl_->socket.non_blocking(true, ec);
   if (ec) {
     impl_->socket.close(ec);
-    return unexpected(make_error(ErrorKind::io, fmt::format("tcp://{}:{}: cannot set non-blocking", host_, port_)));
+    return unexpected(make_error(ErrorKind::io, fmt::format("{}: cannot set non-blocking", url)));
   }
   impl_->lock = std::move(*lock);
   return {};
@@ -92,6 +71,6 @@ IoResult TcpTransport::read(std::span<std::uint8_t> buffer, int timeout_ms) {
   return detail::fd_read(impl_->fd(), buffer, timeout_ms);
 }
 
-std::string TcpTransport::describe() const { return fmt::format("tcp://{}:{}", host_, port_); }
+std::string TcpTransport::describe() const { return "tcp://" + hostio::join_host_port(host_, port_); }
 
 }  // namespace drivers

@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <stdexcept>
 
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/posix/stream_descriptor.hpp>
@@ -13,6 +14,8 @@
 
 #include "drivers/detail/fd_io.hpp"
 #include "drivers/port_lock.hpp"
+#include "hostio/error.hpp"
+#include "hostio/pty.hpp"
 
 namespace drivers {
 
@@ -24,42 +27,14 @@ struct TtyTransport::Impl {
   int fd() const { return descriptor.is_open() ? const_cast<Impl*>(this)->descriptor.native_handle() : -1; }
 };
 
-namespace {
-speed_t to_speed(unsigned baud, bool& ok) {
-  ok = true;
-  switch (baud) {
-    case 1200: return B1200;
-    case 2400: return B2400;
-    case 4800: return B4800;
-    case 9600: return B9600;
-    case 19200: return B19200;
-    case 38400: return B38400;
-    case 57600: return B57600;
-    case 115200: return B115200;
-    case 230400: return B230400;
-    case 460800: return B460800;
-    case 921600: return B921600;
-    case 1000000: return B1000000;
-    case 2000000: return B2000000;
-    default: ok = false; return B115200;
-  }
-}
-}  // namespace
-
 std::string make_tty_raw(int fd, unsigned baud) {
-  termios tio{};
-  if (::tcgetattr(fd, &tio) != 0) return "tcgetattr: " + detail::errno_text(errno);
-  ::cfmakeraw(&tio);
-  tio.c_cflag |= CLOCAL | CREAD;
-  tio.c_cflag &= ~static_cast<tcflag_t>(CSTOPB | PARENB | CRTSCTS);
-  tio.c_cc[VMIN] = 1;
-  tio.c_cc[VTIME] = 0;
-  bool ok = false;
-  const speed_t speed = to_speed(baud, ok);
-  if (!ok) return fmt::format("unsupported baud rate {}", baud);
-  ::cfsetispeed(&tio, speed);
-  ::cfsetospeed(&tio, speed);
-  if (::tcsetattr(fd, TCSANOW, &tio) != 0) return "tcsetattr: " + detail::errno_text(errno);
+  try {
+    hostio::make_raw(fd, baud, "");
+  } catch (const hostio::Error& e) {
+    return e.operation() + ": " + detail::errno_text(e.errno_value());  // the caller names the tty
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
   return {};
 }
 

@@ -47,8 +47,8 @@ class TtyTransport final : public Transport {
   std::unique_ptr<Impl> impl_;
 };
 
-// Puts a tty fd into raw 8N1 mode at `baud` (no echo, no line editing, no flow control).
-// Returns an empty string on success, else what failed.
+// Puts a tty fd into raw 8N1 mode at `baud` (no echo, no line editing, no flow control; the
+// settings of hostio::make_raw). Returns an empty string on success, else what failed.
 std::string make_tty_raw(int fd, unsigned baud);
 
 }  // namespace drivers

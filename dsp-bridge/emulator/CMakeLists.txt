@@ -1,5 +1,6 @@
 # vc33-emu: the board firmware running in a host process, served over a pty or TCP
-# (Boost.Asio), so the host driver and the rig can be tested without a board. docs/emulator.md.
+# (Boost.Asio; pty, raw tty and TCP set-up from hostio/, shared with drivers/), so the host driver
+# and the rig can be tested without a board. docs/emulator.md.
 if(NOT TARGET dsp_firmware_kf)
   return()
 endif()
@@ -12,6 +13,6 @@ target_link_libraries(vc33_board PUBLIC dsp_firmware_kf dsp_firmware dsp_wire sp
   PRIVATE rig_warnings)
 
 add_executable(vc33-emu main.cpp link.cpp)
-target_link_libraries(vc33-emu PRIVATE vc33_board Boost::headers
+target_link_libraries(vc33-emu PRIVATE vc33_board hostio Boost::headers
   CLI11::CLI11 spdlog::spdlog fmt::fmt Threads::Threads rig_warnings)
 target_compile_definitions(vc33-emu PRIVATE VC33_EMU_VERSION="${RIG_VERSION_STRING}")

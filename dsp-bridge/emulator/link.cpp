@@ -1,8 +1,5 @@
 #include "link.hpp"
 
-#include <fcntl.h>
-#include <sys/ioctl.h>
-#include <termios.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -16,6 +13,9 @@
 
 #include <boost/asio.hpp>
 #include <fmt/format.h>
+
+#include "hostio/pty.hpp"
+#include "hostio/tcp.hpp"
 
 namespace vc33 {
 namespace {
@@ -180,68 +180,6 @@ void print_address(const std::string& address) {
   std::fflush(stdout);
 }
 
-void make_raw(int fd, const char* what) {
-  termios tio{};
-  if (tcgetattr(fd, &tio) != 0) {
-    throw std::runtime_error(fmt::format("tcgetattr({}): {}", what, std::strerror(errno)));
-  }
-  cfmakeraw(&tio);
-  tio.c_cc[VMIN] = 1;
-  tio.c_cc[VTIME] = 0;
-  if (tcsetattr(fd, TCSANOW, &tio) != 0) {
-    throw std::runtime_error(fmt::format("tcsetattr({}): {}", what, std::strerror(errno)));
-  }
-}
-
-struct Pty {
-  int master = -1;
-  int slave = -1;  // kept open so the line never hangs up between host connections
-  std::string slave_path;
-  ~Pty() {
-    if (slave >= 0) ::close(slave);
-    if (master >= 0) ::close(master);
-  }
-};
-
-void open_pty(Pty& pty) {
-  pty.master = posix_openpt(O_RDWR | O_NOCTTY);
-  if (pty.master < 0) throw std::runtime_error(fmt::format("posix_openpt: {}", std::strerror(errno)));
-  if (grantpt(pty.master) != 0 || unlockpt(pty.master) != 0) {
-    throw std::runtime_error(fmt::format("grantpt/unlockpt: {}", std::strerror(errno)));
-  }
-  char name[256] = {};
-  if (ptsname_r(pty.master, name, sizeof name) != 0) {
-    throw std::runtime_error(fmt::format("ptsname_r: {}", std::strerror(errno)));
-  }
-  pty.slave_path = name;
-  pty.slave = ::open(name, O_RDWR | O_NOCTTY);
-  if (pty.slave < 0) throw std::runtime_error(fmt::format("open {}: {}", name, std::strerror(errno)));
-  // the slave's line discipline is what a host reader sees: raw, so a reader that does not
-  // configure the port still gets bytes unchanged and no echo
-  make_raw(pty.slave, name);
-  make_raw(pty.master, "pty master");
-}
-
-// Before the process exits (closing the master hangs the line up and discards what the host has
-// not read yet), give the host up to `limit` to read what the board already sent. Bytes written
-// to the master reach the slave's input queue through the kernel's flip buffer a little later,
-// so "nothing unread" must hold for a while (50 ms) before it is believed.
-void linger_pty(int slave_fd, std::chrono::milliseconds limit) {
-  const auto deadline = Clock::now() + limit;
-  auto empty_since = Clock::now();
-  while (Clock::now() < deadline) {
-    int unread = 0;
-    if (::ioctl(slave_fd, FIONREAD, &unread) != 0) return;
-    const auto now = Clock::now();
-    if (unread > 0) {
-      empty_since = now;
-    } else if (now - empty_since >= std::chrono::milliseconds(50)) {
-      return;
-    }
-    ::usleep(1000);
-  }
-}
-
 }  // namespace
 
 int serve(Board& board, const LinkOptions& link, const std::shared_ptr<spdlog::logger>& log) {
@@ -273,27 +211,22 @@ int serve(Board& board, const LinkOptions& link, const std::shared_ptr<spdlog::l
     }
   };
 
-  Pty pty;
+  // The slave stays open for the process's life: the line never hangs up between host connections.
+  hostio::Pty pty;
   std::unique_ptr<asio::posix::stream_descriptor> master;
   std::unique_ptr<asio::ip::tcp::acceptor> acceptor;
   try {
     if (link.use_pty) {
-      open_pty(pty);
-      master = std::make_unique<asio::posix::stream_descriptor>(io, ::dup(pty.master));
+      pty = hostio::open_pty();
+      master = std::make_unique<asio::posix::stream_descriptor>(io, ::dup(pty.master.get()));
       print_address(pty.slave_path);
       log->info("serving on pty {}{}", pty.slave_path,
                 link.baud ? fmt::format(" paced at {} baud", link.baud) : std::string(" unpaced"));
     } else {
-      const asio::ip::tcp::endpoint ep(asio::ip::make_address(link.tcp_host), link.tcp_port);
-      acceptor = std::make_unique<asio::ip::tcp::acceptor>(io);
-      acceptor->open(ep.protocol());
-      acceptor->set_option(asio::socket_base::reuse_address(true));
-      acceptor->bind(ep);
-      acceptor->listen(1);
-      const auto local = acceptor->local_endpoint();
-      print_address(fmt::format("tcp://{}:{}", local.address().to_string(), local.port()));
-      log->info("listening on tcp://{}:{}{}", local.address().to_string(), local.port(),
-                link.baud ? fmt::format(" paced at {} baud", link.baud) : std::string(" unpaced"));
+      acceptor = std::make_unique<asio::ip::tcp::acceptor>(hostio::tcp_listen(io, link.tcp_host, link.tcp_port, 1));
+      const std::string url = hostio::tcp_url(acceptor->local_endpoint());
+      print_address(url);
+      log->info("listening on {}{}", url, link.baud ? fmt::format(" paced at {} baud", link.baud) : std::string(" unpaced"));
     }
   } catch (const std::exception& e) {
     log->error("cannot set up the link: {}", e.what());
@@ -325,10 +258,10 @@ int serve(Board& board, const LinkOptions& link, const std::shared_ptr<spdlog::l
         [&]() -> awaitable<void> {
           for (;;) {
             asio::ip::tcp::socket socket = co_await acceptor->async_accept(use_awaitable);
+            hostio::set_low_latency(socket);
             boost::system::error_code ec;
-            socket.set_option(asio::ip::tcp::no_delay(true), ec);
             const auto peer = socket.remote_endpoint(ec);
-            log->info("client connected from {}:{}", peer.address().to_string(), peer.port());
+            log->info("client connected from {}", hostio::join_host_port(peer.address().to_string(), std::to_string(peer.port())));
             Session<asio::ip::tcp::socket> session(socket, board, link.baud, *log);
             const SessionEnd end = co_await session.run();
             board.discard_output();  // bytes sent to nobody
@@ -351,7 +284,8 @@ int serve(Board& board, const LinkOptions& link, const std::shared_ptr<spdlog::l
   }
 
   io.run();
-  if (link.use_pty && pty.slave >= 0) linger_pty(pty.slave, linger);
+  // Closing the master discards what the host has not read yet: give it time to read it.
+  if (link.use_pty && pty.slave) hostio::wait_drained(pty.slave.get(), linger);
   log->flush();
   return exit_code;
 }

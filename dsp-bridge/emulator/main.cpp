@@ -11,6 +11,7 @@
 #include <spdlog/spdlog.h>
 
 #include "board.hpp"
+#include "hostio/tcp.hpp"
 #include "link.hpp"
 
 namespace {
@@ -27,16 +28,26 @@ bool parse_fw_version(const std::string& text, std::uint32_t& out) {
   return true;
 }
 
-// "HOST:PORT", ":PORT" or "PORT"; the host defaults to loopback.
-bool parse_tcp(const std::string& text, std::string& host, std::uint16_t& port) {
-  const auto colon = text.rfind(':');
-  const std::string port_text = colon == std::string::npos ? text : text.substr(colon + 1);
-  if (colon != std::string::npos && colon > 0) host = text.substr(0, colon);
+// "HOST:PORT", "[IPv6]:PORT", ":PORT" or "PORT"; the host defaults to loopback. Empty on
+// success, else what is wrong.
+std::string parse_tcp(const std::string& text, std::string& host, std::uint16_t& port) {
+  const hostio::HostPort hp = hostio::split_host_port(text, /*allow_port_only=*/true);
+  if (!hp.error.empty()) return hp.error;
   unsigned long value = 0;
   char tail = 0;
-  if (std::sscanf(port_text.c_str(), "%lu%c", &value, &tail) != 1 || value > 65535) return false;
+  if (hp.port.empty() || hp.port.find_first_not_of("0123456789") != std::string::npos ||
+      std::sscanf(hp.port.c_str(), "%lu%c", &value, &tail) != 1 || value > 65535)
+    return "\"" + hp.port + "\" is not a TCP port number (0 to 65535)";
+  if (!hp.host.empty()) host = hp.host;
   port = static_cast<std::uint16_t>(value);
-  return true;
+  return {};
+}
+
+// The arithmetics --arith takes, by their float formats' names.
+std::vector<std::string> arith_names() {
+  std::vector<std::string> names;
+  for (const vc33::Arith a : {vc33::Arith::c3x, vc33::Arith::ieee32, vc33::Arith::dbl}) names.emplace_back(vc33::arith_name(a));
+  return names;
 }
 
 }  // namespace
@@ -51,12 +62,13 @@ int main(int argc, char** argv) {
   auto* pty_opt = app.add_flag("--pty", link.use_pty,
                                "serve on a new pseudo-terminal; its slave path is stdout's first line");
   auto* tcp_opt = app.add_option("--tcp", tcp,
-                                 "serve on TCP HOST:PORT (HOST defaults to 127.0.0.1, loopback only; "
-                                 "PORT 0 picks a free port); stdout's first line is tcp://HOST:PORT. "
+                                 "serve on TCP HOST:PORT (HOST: a name, an IPv4 address or [IPv6]; defaults to "
+                                 "127.0.0.1, loopback only; PORT 0 picks a free port); stdout's first line is "
+                                 "tcp://ADDRESS:PORT (tcp://[::1]:PORT for IPv6). "
                                  "One client at a time; the board keeps its state across clients");
   pty_opt->excludes(tcp_opt);
   app.add_option("--arith", arith, "filter arithmetic: c3x (bit-exact C3x model), ieee32, double")
-      ->check(CLI::IsMember({"c3x", "ieee32", "double"}))
+      ->check(CLI::IsMember(arith_names()))
       ->capture_default_str();
   app.add_option("--board-id", board.board_id, "board id reported in HELLO")->capture_default_str();
   app.add_option("--fw-version", fw_version, "firmware version MAJOR.MINOR reported in HELLO")
@@ -99,8 +111,9 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
     if (!link.use_pty && tcp.empty()) throw CLI::RequiredError("--pty or --tcp");
-    if (!tcp.empty() && !parse_tcp(tcp, link.tcp_host, link.tcp_port)) {
-      throw CLI::ValidationError("--tcp", "expected HOST:PORT, got '" + tcp + "'");
+    if (!tcp.empty()) {
+      if (const std::string why = parse_tcp(tcp, link.tcp_host, link.tcp_port); !why.empty())
+        throw CLI::ValidationError("--tcp", "expected HOST:PORT, got '" + tcp + "': " + why);
     }
     if (!parse_fw_version(fw_version, board.fw_version)) {
       throw CLI::ValidationError("--fw-version", "expected MAJOR.MINOR, got '" + fw_version + "'");
@@ -123,7 +136,7 @@ int main(int argc, char** argv) {
     const int rc = app.exit(e);
     return rc == 0 ? 0 : vc33::kEmuExitError;
   }
-  board.arith = arith == "c3x" ? vc33::Arith::c3x : arith == "ieee32" ? vc33::Arith::ieee32 : vc33::Arith::dbl;
+  board.arith = *vc33::arith_from_name(arith);  // IsMember checked it
 
   auto log = spdlog::stderr_logger_st("vc33-emu");
   log->set_pattern("[%H:%M:%S.%e] [vc33-emu] [%l] %v");
