@@ -13,11 +13,13 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <mutex>
 #include <thread>
 
 #include <fmt/format.h>
 
 #include "drivers/detail/fd_io.hpp"
+#include "drivers/open_transport.hpp"
 #include "drivers/tcp_transport.hpp"
 #include "drivers/tty_transport.hpp"
 
@@ -37,6 +39,78 @@ bool is_executable(const std::string& path) {
 struct EmulatorTransport::Drain {
   std::thread thread;
 };
+
+// The child's stderr. Until pass_through(), what it writes is held (the last kHeldMax bytes) for
+// the error of a failed start; from then on it is copied to our stderr, the held part first.
+// Ends at EOF (the child exited).
+struct EmulatorTransport::StderrRelay {
+  static constexpr std::size_t kHeldMax = 4096;
+  int fd = -1;
+  std::mutex mutex;
+  std::string held;
+  bool passing = false;
+  std::thread thread;
+
+  explicit StderrRelay(int read_fd) : fd(read_fd) {
+    thread = std::thread([this] {
+      char buf[512];
+      for (;;) {
+        const ssize_t n = ::read(fd, buf, sizeof buf);
+        if (n < 0 && errno == EINTR) continue;
+        if (n <= 0) return;
+        std::lock_guard lock(mutex);
+        if (passing) {
+          write_all(buf, static_cast<std::size_t>(n));
+        } else {
+          held.append(buf, static_cast<std::size_t>(n));
+          if (held.size() > kHeldMax) held.erase(0, held.size() - kHeldMax);
+        }
+      }
+    });
+  }
+  ~StderrRelay() { finish(); }
+
+  static void write_all(const char* data, std::size_t n) {
+    while (n > 0) {
+      const ssize_t w = ::write(STDERR_FILENO, data, n);
+      if (w < 0 && errno == EINTR) continue;
+      if (w <= 0) return;  // our stderr is gone: drop it
+      data += w;
+      n -= static_cast<std::size_t>(w);
+    }
+  }
+  void pass_through() {
+    std::lock_guard lock(mutex);
+    write_all(held.data(), held.size());
+    held.clear();
+    passing = true;
+  }
+  // After the child is gone: waits for EOF; what was held, if not passed through.
+  std::string finish() {
+    if (thread.joinable()) thread.join();
+    if (fd >= 0) ::close(fd);
+    fd = -1;
+    return held;
+  }
+};
+
+namespace {
+// What a failed child wrote to stderr, on one line: "--tcp: expected HOST:PORT ...; Run with ...".
+std::string one_line(std::string text) {
+  std::string out;
+  bool gap = false;
+  for (const char c : text) {
+    if (c == '\n' || c == '\r') {
+      gap = !out.empty();
+      continue;
+    }
+    if (gap) out += "; ";
+    gap = false;
+    out += c;
+  }
+  return out;
+}
+}  // namespace
 
 Expected<std::string, Error> find_emulator(const std::string& explicit_path) {
   std::vector<std::string> tried;
@@ -70,12 +144,13 @@ OpenResult EmulatorTransport::open() {
   auto exe = find_emulator(opt_.executable);
   if (!exe) return unexpected(exe.error());
   exe_ = *exe;
+  held_stderr_.clear();
 
   // Everything the child needs is prepared before fork(): after it, only async-signal-safe calls.
   std::vector<std::string> args{exe_};
   if (opt_.use_tcp) {
     args.push_back("--tcp");
-    args.push_back("127.0.0.1:0");
+    args.push_back(opt_.tcp_address);
   } else {
     args.push_back("--pty");
   }
@@ -87,12 +162,18 @@ OpenResult EmulatorTransport::open() {
   int out_pipe[2];
   if (::pipe2(out_pipe, O_CLOEXEC) != 0)
     return unexpected(make_error(ErrorKind::spawn, "pipe: " + detail::errno_text(errno)));
+  int err_pipe[2];
+  if (::pipe2(err_pipe, O_CLOEXEC) != 0) {
+    const int err = errno;
+    ::close(out_pipe[0]);
+    ::close(out_pipe[1]);
+    return unexpected(make_error(ErrorKind::spawn, "pipe: " + detail::errno_text(err)));
+  }
   const pid_t parent = ::getpid();
   const pid_t pid = ::fork();
   if (pid < 0) {
     const int err = errno;
-    ::close(out_pipe[0]);
-    ::close(out_pipe[1]);
+    for (const int fd : {out_pipe[0], out_pipe[1], err_pipe[0], err_pipe[1]}) ::close(fd);
     return unexpected(make_error(ErrorKind::spawn, "fork: " + detail::errno_text(err)));
   }
   if (pid == 0) {
@@ -100,12 +181,15 @@ OpenResult EmulatorTransport::open() {
     ::prctl(PR_SET_PDEATHSIG, SIGKILL);
     if (::getppid() != parent) ::_exit(127);
     ::dup2(out_pipe[1], STDOUT_FILENO);  // dup2 clears O_CLOEXEC on the new descriptor
+    ::dup2(err_pipe[1], STDERR_FILENO);
     ::execv(argv[0], argv.data());
     ::_exit(127);
   }
   ::close(out_pipe[1]);
+  ::close(err_pipe[1]);
   pid_ = pid;
   stdout_fd_ = out_pipe[0];
+  stderr_ = std::make_unique<StderrRelay>(err_pipe[0]);
 
   // First stdout line: the pty slave path.
   std::string line;
@@ -137,12 +221,22 @@ OpenResult EmulatorTransport::open() {
   const char* expected_prefix = opt_.use_tcp ? "tcp://" : "/dev/";
   if (failure.empty() && line.rfind(expected_prefix, 0) != 0)
     failure = fmt::format("its first stdout line is not a {}: \"{}\"", opt_.use_tcp ? "tcp:// address" : "pty path", line);
+  std::optional<ParsedPort> address;
+  if (failure.empty() && opt_.use_tcp) {
+    // the address as a --port string: one parser for what the emulator prints and users type
+    auto parsed = parse_port(line);
+    if (parsed && parsed->kind == PortKind::tcp) address = *parsed;
+    else failure = fmt::format("its first stdout line is not a tcp:// address rig can use: \"{}\"", line);
+  }
   if (!failure.empty()) {
     stop_child();
+    const std::string said = one_line(held_stderr_);
     std::string status = exit_status_ ? fmt::format(" (exit status {})", *exit_status_) : "";
-    return unexpected(make_error(ErrorKind::spawn, fmt::format("emulator {}: {}{}", exe_, failure, status)));
+    return unexpected(make_error(ErrorKind::spawn, fmt::format("emulator {}: {}{}{}", exe_, failure, status,
+                                                               said.empty() ? "" : "; it said: " + said)));
   }
   pty_path_ = line;
+  stderr_->pass_through();
 
   drain_ = std::make_unique<Drain>();
   const int fd = stdout_fd_;
@@ -156,11 +250,8 @@ OpenResult EmulatorTransport::open() {
     }
   });
 
-  if (opt_.use_tcp) {
-    const std::string hostport = pty_path_.substr(6);
-    const auto colon = hostport.rfind(':');
-    tty_ = std::make_unique<TcpTransport>(hostport.substr(0, colon), hostport.substr(colon + 1),
-                                          opt_.start_timeout_ms);
+  if (address) {
+    tty_ = std::make_unique<TcpTransport>(address->path, address->tcp_port, opt_.start_timeout_ms);
   } else {
     tty_ = std::make_unique<TtyTransport>(pty_path_);
   }
@@ -194,9 +285,11 @@ void EmulatorTransport::stop_child() noexcept {
     if (r == pid_) exit_status_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
     pid_ = -1;
   }
-  // The child is gone, so its end of the pipe is closed and the drain thread sees EOF.
+  // The child is gone, so its ends of the pipes are closed and the drain threads see EOF.
   if (drain_ && drain_->thread.joinable()) drain_->thread.join();
   drain_.reset();
+  if (stderr_) held_stderr_ = stderr_->finish();
+  stderr_.reset();
   if (stdout_fd_ >= 0) ::close(stdout_fd_);
   stdout_fd_ = -1;
 }

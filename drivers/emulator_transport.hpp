@@ -1,6 +1,11 @@
 // EmulatorTransport: spawns `vc33-emu --pty [args...]`, reads the pty path from its first
 // stdout line, and talks to it through a TtyTransport (or, with use_tcp, spawns
-// `vc33-emu --tcp 127.0.0.1:0`, reads tcp://HOST:PORT and connects a TcpTransport).
+// `vc33-emu --tcp ADDRESS` (127.0.0.1:0 by default), reads tcp://HOST:PORT, parsed as a --port
+// string, and connects a TcpTransport).
+//
+// The child's stderr goes through a pipe: what it writes before its address line is held back
+// and, if it fails to start (an argument error, exit 2), quoted in the error; once it runs, its
+// stderr (that early part first) is copied to ours, as if inherited.
 //
 // Ownership: owns the child process. close() (and the destructor, also during stack unwinding)
 //   sends SIGTERM, waits up to terminate_grace_ms, then SIGKILLs and reaps it: no orphan, ever.
@@ -25,9 +30,10 @@ namespace drivers {
 struct EmulatorOptions {
   std::string executable;           // empty: $RIG_EMULATOR, else vc33-emu next to /proc/self/exe
   std::vector<std::string> args;    // passed through after --pty, e.g. {"--arith", "ieee32", "--baud", "115200"}
-  bool use_tcp = false;             // --tcp 127.0.0.1:0 and a TcpTransport instead of --pty and a tty
+  bool use_tcp = false;             // --tcp tcp_address and a TcpTransport instead of --pty and a tty
   int start_timeout_ms = 5000;
   int terminate_grace_ms = 1000;
+  std::string tcp_address = "127.0.0.1:0";  // with use_tcp: where it listens, e.g. "[::1]:0"
 };
 
 // Resolves the emulator executable as documented above; error names every place it looked.
@@ -64,6 +70,9 @@ class EmulatorTransport final : public Transport {
   std::unique_ptr<Transport> tty_;
   struct Drain;
   std::unique_ptr<Drain> drain_;
+  struct StderrRelay;
+  std::unique_ptr<StderrRelay> stderr_;
+  std::string held_stderr_;  // what a child that failed to start wrote to stderr
 };
 
 }  // namespace drivers

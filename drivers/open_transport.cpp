@@ -10,17 +10,24 @@
 #include "drivers/rfc2217_transport.hpp"
 #include "drivers/tcp_transport.hpp"
 #include "drivers/tty_transport.hpp"
+#include "hostio/tcp.hpp"
 
 namespace drivers {
 
 namespace {
-constexpr const char* kForms =
-    "expected a serial device (/dev/ttyUSB0), pty:PATH, tcp://HOST:PORT, rfc2217://HOST:PORT[?baud=N], or "
-    "emulator[:ARGS]";
 constexpr unsigned kMinBaud = 50, kMaxBaud = 12'000'000;
 
+// The one list of port forms: usage errors, the CLI's help texts and docs/link.md print it.
+constexpr PortForm kPortForms[] = {
+    {PortKind::serial, "/dev/ttyUSB0", "a serial port (libserialport); a tty it cannot see, e.g. /dev/pts/N, as pty:"},
+    {PortKind::tty, "pty:PATH", "a pseudo-terminal or other tty (Boost.Asio)"},
+    {PortKind::tcp, "tcp://HOST:PORT", "a raw TCP byte stream: vc33-emu --tcp, ser2net raw mode"},
+    {PortKind::rfc2217, "rfc2217://HOST:PORT[?baud=N]", "a telnet RFC 2217 port (ser2net telnet(rfc2217)); the rig sets the line"},
+    {PortKind::emulator, "emulator[:ARGS]", "spawn vc33-emu on a pty; ARGS: whitespace-separated emulator options"},
+};
+
 Error usage(const std::string& port, const std::string& why) {
-  return make_error(ErrorKind::usage, fmt::format("port \"{}\": {}; {}", port, why, kForms));
+  return make_error(ErrorKind::usage, fmt::format("port \"{}\": {}; expected {}", port, why, port_forms_list()));
 }
 
 // A decimal number in [lo, hi]; anything else (sign, spaces, overflow) is nullopt. Numbers are
@@ -42,20 +49,12 @@ Expected<ParsedPort, Error> parse_network(const std::string& port, std::string_v
     query = rest.substr(q + 1);
     rest = rest.substr(0, q);
   }
-  const auto colon = rest.rfind(':');
-  if (colon == std::string_view::npos || colon == 0 || colon + 1 == rest.size())
-    return unexpected(usage(port, "a network port needs HOST:PORT"));
-  std::string host(rest.substr(0, colon));
-  if (host.front() == '[') {
-    if (host.size() < 3 || host.back() != ']') return unexpected(usage(port, "an IPv6 host goes in brackets: [::1]:4001"));
-    host = host.substr(1, host.size() - 2);
-  } else if (host.find(':') != std::string::npos) {
-    return unexpected(usage(port, "an IPv6 host goes in brackets: [::1]:4001"));
-  }
-  const std::string_view service = rest.substr(colon + 1);
-  const auto number = number_in(service, 1, 65535);
-  if (!number) return unexpected(usage(port, fmt::format("\"{}\" is not a TCP port number (1 to 65535)", service)));
-  ParsedPort p{kind, host, std::to_string(*number), {}, {}};
+  // HOST:PORT with an IPv6 host in brackets, as vc33-emu --tcp prints it (hostio, shared).
+  const hostio::HostPort hp = hostio::split_host_port(rest);
+  if (!hp.error.empty()) return unexpected(usage(port, hp.error));
+  const auto number = number_in(hp.port, 1, 65535);
+  if (!number) return unexpected(usage(port, fmt::format("\"{}\" is not a TCP port number (1 to 65535)", hp.port)));
+  ParsedPort p{kind, hp.host, std::to_string(*number), {}, {}};
   if (!has_query) return p;
   if (query.empty()) return unexpected(usage(port, "an empty option list after '?'"));
   if (kind == PortKind::tcp)
@@ -91,6 +90,17 @@ rfc2217::ComPortSettings com_port_settings(const ParsedPort& port, const SerialS
   return s;
 }
 }  // namespace
+
+std::span<const PortForm> port_forms() noexcept { return kPortForms; }
+
+std::string port_forms_list() {
+  std::string out;
+  for (std::size_t i = 0; i < std::size(kPortForms); ++i) {
+    if (i > 0) out += i + 1 == std::size(kPortForms) ? " or " : ", ";
+    out += kPortForms[i].syntax;
+  }
+  return out;
+}
 
 Expected<ParsedPort, Error> parse_port(const std::string& port) {
   if (port.empty()) return unexpected(usage(port, "empty"));

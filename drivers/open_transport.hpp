@@ -1,21 +1,17 @@
 // open_transport(port): one string names any board connection (the `--port` of rig commands).
-//   /dev/ttyUSB0, COM3 ...   a serial port through libserialport (SerialTransport); a device
-//                            libserialport cannot see (e.g. /dev/pts/N) goes through TtyTransport
-//   pty:PATH                 a pseudo-terminal or other tty through Boost.Asio (TtyTransport)
-//   tcp://HOST:PORT          a TCP byte stream: vc33-emu --tcp, ser2net raw mode (TcpTransport)
-//   rfc2217://HOST:PORT[?baud=N]
-//                            a telnet RFC 2217 port (ser2net telnet(rfc2217)); the line is set to
-//                            baud N (else PortOptions::serial.baud) and serial's data bits,
-//                            parity and stop bits (Rfc2217Transport)
-// HOST may be a name, an IPv4 address or [IPv6]; PORT is 1..65535 (anything else, e.g. 65536, is
-// a usage error, never wrapped); baud is 50..12000000.
-//   emulator[:ARGS]          spawn vc33-emu on a pty; ARGS are whitespace-separated emulator
-//                            options, e.g. "emulator:--arith ieee32 --baud 115200"
-// The returned transport is open. Anything else is a usage error that lists these forms.
+// The forms are port_forms() (serial device, pty:PATH, tcp://HOST:PORT, rfc2217://HOST:PORT[?baud=N],
+// emulator[:ARGS]): the one list that usage errors and help texts print. rfc2217:// sets the line to
+// baud N (else PortOptions::serial.baud) and serial's data bits, parity and stop bits; a device
+// libserialport cannot see (e.g. /dev/pts/N) goes through TtyTransport; emulator ARGS are
+// whitespace-separated emulator options, e.g. "emulator:--arith ieee32 --baud 115200".
+// HOST may be a name, an IPv4 address or [IPv6] (as vc33-emu --tcp prints it); PORT is 1..65535
+// (anything else, e.g. 65536, is a usage error, never wrapped); baud is 50..12000000.
+// The returned transport is open. Anything else is a usage error that lists the forms.
 #pragma once
 
 #include <memory>
 #include <optional>
+#include <span>
 #include <string>
 
 #include "drivers/emulator_transport.hpp"
@@ -32,6 +28,15 @@ struct PortOptions {
 };
 
 enum class PortKind { serial, tty, tcp, rfc2217, emulator };
+
+struct PortForm {
+  PortKind kind;
+  const char* syntax;   // "tcp://HOST:PORT"
+  const char* meaning;  // one line
+};
+std::span<const PortForm> port_forms() noexcept;
+// "/dev/ttyUSB0, pty:PATH, tcp://HOST:PORT, rfc2217://HOST:PORT[?baud=N] or emulator[:ARGS]"
+std::string port_forms_list();
 
 struct ParsedPort {
   PortKind kind;

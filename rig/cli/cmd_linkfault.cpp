@@ -106,7 +106,7 @@ const bool registered = rig::cli::register_command(
     {75, "linkfault", "Proxy between two ports that injects seeded line faults (bench use)", [](CLI::App& sub) -> rig::cli::Runner {
        auto o = std::make_shared<Opts>();
        sub.add_option("--from", o->from, "host side: a port, or 'pty' to create one (its path is printed)")->required();
-       sub.add_option("--to", o->to, "board side: a port (serial, pty:PATH, tcp://HOST:PORT, emulator[:ARGS])")->required();
+       sub.add_option("--to", o->to, "board side: a port (" + drivers::port_forms_list() + ")")->required();
        sub.add_option("--corrupt", o->corrupt, "probability that a byte is corrupted");
        sub.add_option("--drop-bytes", o->drop_bytes, "probability that a byte is dropped");
        sub.add_option("--drop-frames", o->drop_frames, "probability that a frame (through its 0x00) is dropped");

@@ -5,6 +5,7 @@
 #include <fmt/core.h>
 #include <nlohmann/json.hpp>
 
+#include "drivers/open_transport.hpp"
 #include "drivers/serial_transport.hpp"
 #include "rig/cli/command.hpp"
 #include "rig/support/errors.hpp"
@@ -37,7 +38,7 @@ int run(const Opts& o) {
     return rig::kExitOk;
   }
   if (ports->empty()) {
-    fmt::print("no serial ports found (ptys, TCP and the emulator need no listing: pty:PATH, tcp://HOST:PORT, emulator)\n");
+    fmt::print("no serial ports found (the other forms need no listing: {})\n", drivers::port_forms_list());
     return rig::kExitOk;
   }
   fmt::print("{:<20} {:<9} {:<9} {:<18} {:<20} {}\n", "PORT", "TYPE", "VID:PID", "SERIAL", "MANUFACTURER", "PRODUCT / DESCRIPTION");

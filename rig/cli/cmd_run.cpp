@@ -16,6 +16,7 @@
 #include <fmt/core.h>
 #include <nlohmann/json.hpp>
 
+#include "drivers/open_transport.hpp"
 #include "rig/cli/command.hpp"
 #include "rig/core/run_sinks.hpp"
 #include "rig/core/runner.hpp"
@@ -148,8 +149,7 @@ const bool registered = rig::cli::register_command(
        auto o = std::make_shared<RunOpts>();
        sub.add_option("scenarios", o->scenarios, "Scenario files, or directories of *.toml")->required();
        sub.add_option("--port", o->port,
-                      "Board port: /dev/ttyUSB0, pty:PATH, tcp://HOST:PORT, emulator[:ARGS] (default: the scenario's, "
-                      "normally a spawned emulator)");
+                      "Board port: " + drivers::port_forms_list() + " (default: the scenario's, normally a spawned emulator)");
        sub.add_option("--db", o->db, "Results database (created if missing)")->capture_default_str();
        sub.add_option("--jobs,-j", o->jobs, "Scenarios run in parallel, each on its own emulator")->check(CLI::Range(1u, 64u));
        sub.add_option("--junit", o->junit, "Write JUnit XML: one testcase per scenario, one property per metric");
