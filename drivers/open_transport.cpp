@@ -19,11 +19,14 @@ constexpr unsigned kMinBaud = 50, kMaxBaud = 12'000'000;
 
 // The one list of port forms: usage errors, the CLI's help texts and docs/link.md print it.
 constexpr PortForm kPortForms[] = {
-    {PortKind::serial, "/dev/ttyUSB0", "a serial port (libserialport); a tty it cannot see, e.g. /dev/pts/N, as pty:"},
-    {PortKind::tty, "pty:PATH", "a pseudo-terminal or other tty (Boost.Asio)"},
-    {PortKind::tcp, "tcp://HOST:PORT", "a raw TCP byte stream: vc33-emu --tcp, ser2net raw mode"},
-    {PortKind::rfc2217, "rfc2217://HOST:PORT[?baud=N]", "a telnet RFC 2217 port (ser2net telnet(rfc2217)); the rig sets the line"},
-    {PortKind::emulator, "emulator[:ARGS]", "spawn vc33-emu on a pty; ARGS: whitespace-separated emulator options"},
+    {PortKind::serial, "/dev/ttyUSB0",
+     "a serial port, through libserialport (SerialTransport); a tty it cannot see, e.g. /dev/pts/N, through TtyTransport"},
+    {PortKind::tty, "pty:PATH", "a pseudo-terminal or any other tty (TtyTransport)"},
+    {PortKind::tcp, "tcp://HOST:PORT", "a raw TCP byte stream: vc33-emu --tcp, ser2net raw mode (TcpTransport)"},
+    {PortKind::rfc2217, "rfc2217://HOST:PORT[?baud=N]",
+     "a telnet RFC 2217 port, ser2net telnet(rfc2217); the rig sets the line (Rfc2217Transport)"},
+    {PortKind::emulator, "emulator[:ARGS]",
+     "vc33-emu spawned on a pty; ARGS: its options, whitespace-separated (EmulatorTransport)"},
 };
 
 Error usage(const std::string& port, const std::string& why) {

@@ -6,6 +6,7 @@
 
 #include <arpa/inet.h>
 #include <fcntl.h>
+#include <netdb.h>
 #include <netinet/in.h>
 #include <poll.h>
 #include <signal.h>
@@ -136,6 +137,26 @@ class Link {
     }
     return Link(fd);
   }
+  // tcp://HOST:PORT with any host getaddrinfo knows, an IPv6 one in brackets (tcp://[::1]:PORT).
+  static Link connect_address(const std::string& address) {
+    if (address.rfind("tcp://", 0) != 0) throw std::runtime_error("not a tcp:// address: " + address);
+    std::string host = address.substr(6, address.rfind(':') - 6);
+    const std::string port = address.substr(address.rfind(':') + 1);
+    if (host.size() > 2 && host.front() == '[' && host.back() == ']') host = host.substr(1, host.size() - 2);
+    addrinfo hints{};
+    hints.ai_socktype = SOCK_STREAM;
+    addrinfo* found = nullptr;
+    if (::getaddrinfo(host.c_str(), port.c_str(), &hints, &found) != 0 || !found)
+      throw std::runtime_error("cannot resolve " + address);
+    const int fd = ::socket(found->ai_family, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    const int rc = fd < 0 ? -1 : ::connect(fd, found->ai_addr, found->ai_addrlen);
+    ::freeaddrinfo(found);
+    if (rc != 0) {
+      if (fd >= 0) ::close(fd);
+      throw std::runtime_error("connect " + address);
+    }
+    return Link(fd);
+  }
   Link(Link&& o) noexcept : fd_(o.fd_), dec_(o.dec_), pending_(std::move(o.pending_)), at_(o.at_) { o.fd_ = -1; }
   Link(const Link&) = delete;
   ~Link() {
@@ -186,6 +207,40 @@ class Link {
   std::size_t at_ = 0;
   std::size_t bytes_read_ = 0;
 };
+
+// Runs vc33-emu with `args` to its end: exit code and what it wrote on stderr (stdout discarded).
+struct EmulatorRun {
+  int exit_code = -1;
+  std::string err;
+};
+inline EmulatorRun run_emulator(const std::vector<std::string>& args) {
+  int err[2];
+  if (::pipe2(err, O_CLOEXEC) != 0) throw std::runtime_error("pipe2");
+  std::vector<std::string> argv_s{VC33_EMU_PATH};
+  argv_s.insert(argv_s.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : argv_s) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  const pid_t pid = ::fork();
+  if (pid < 0) throw std::runtime_error("fork");
+  if (pid == 0) {
+    ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+    const int devnull = ::open("/dev/null", O_WRONLY);
+    ::dup2(devnull, STDOUT_FILENO);
+    ::dup2(err[1], STDERR_FILENO);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  ::close(err[1]);
+  EmulatorRun r;
+  char buf[1024];
+  for (ssize_t n; (n = ::read(err[0], buf, sizeof buf)) > 0;) r.err.append(buf, static_cast<std::size_t>(n));
+  ::close(err[0]);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  return r;
+}
 
 // ---- replies ----
 

@@ -290,6 +290,58 @@ TEST(Emulator, TcpServesOneClientAtATimeAndKeepsState) {
   EXPECT_EQ(s.next_index, 10u);
 }
 
+namespace {
+bool have_ipv6_loopback() {
+  const int fd = ::socket(AF_INET6, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  if (fd < 0) return false;
+  sockaddr_in6 sa{};
+  sa.sin6_family = AF_INET6;
+  sa.sin6_addr = in6addr_loopback;
+  const bool ok = ::bind(fd, reinterpret_cast<sockaddr*>(&sa), sizeof sa) == 0;
+  ::close(fd);
+  return ok;
+}
+
+// A HELLO round trip on a fresh TCP connection to `address`.
+void expect_tcp_hello(const std::string& address) {
+  Link link = Link::connect_address(address);
+  link.send_raw({0x00});
+  link.send(empty_request(WIRE_HELLO, 1));
+  EXPECT_EQ(expect_hello(link, 1).proto_version, WIRE_PROTOCOL_VERSION);
+}
+}  // namespace
+
+// --tcp takes a host name (it said "Invalid argument" for localhost) and prints a numeric address.
+TEST(Emulator, TcpOnLocalhostByName) {
+  Emulator emu({"--tcp", "localhost:0", "--log-level", "warn"});
+  const bool v4 = emu.address().rfind("tcp://127.0.0.1:", 0) == 0, v6 = emu.address().rfind("tcp://[::1]:", 0) == 0;
+  EXPECT_TRUE(v4 || v6) << emu.address();
+  expect_tcp_hello(emu.address());
+}
+
+// IPv6: the address line brackets the host, tcp://[::1]:PORT, which rig's --port parses.
+TEST(Emulator, TcpOnIpv6LoopbackPrintsABracketedAddress) {
+  if (!have_ipv6_loopback()) GTEST_SKIP() << "IPv6 loopback ::1 not available here";
+  Emulator emu({"--tcp", "[::1]:0", "--log-level", "warn"});
+  ASSERT_EQ(emu.address().rfind("tcp://[::1]:", 0), 0u) << emu.address();
+  EXPECT_GT(std::stoi(emu.address().substr(12)), 0);
+  expect_tcp_hello(emu.address());
+}
+
+TEST(Emulator, TcpAddressErrorsExitTwoSayingWhy) {
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"::1:0", "an IPv6 host goes in brackets"},
+      {"127.0.0.1:65536", "is not a TCP port number (0 to 65535)"},
+      {"127.0.0.1:-1", "is not a TCP port number"},
+      {"no-such-host.invalid:0", "cannot set up the link: resolving no-such-host.invalid:0"},
+  };
+  for (const auto& [address, why] : bad) {
+    const EmulatorRun r = run_emulator({"--tcp", address});
+    EXPECT_EQ(r.exit_code, 2) << address;
+    EXPECT_NE(r.err.find(why), std::string::npos) << address << ": " << r.err;
+  }
+}
+
 TEST(Emulator, SigtermAndSigintExitZeroWithinASecond) {
   for (const int signo : {SIGTERM, SIGINT}) {
     Emulator emu({"--pty", "--log-level", "warn"});
