@@ -120,4 +120,13 @@ void set_low_latency(tcp::socket& socket) noexcept {
   socket.set_option(tcp::no_delay(true), ignored);
 }
 
+bool ipv6_loopback_available() {
+  asio::io_context io;
+  tcp::acceptor a(io);
+  boost::system::error_code ec;
+  a.open(tcp::v6(), ec);
+  if (!ec) a.bind({asio::ip::address_v6::loopback(), 0}, ec);
+  return !ec;
+}
+
 }  // namespace hostio

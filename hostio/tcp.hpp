@@ -48,4 +48,7 @@ boost::system::error_code tcp_connect(boost::asio::io_context& io, boost::asio::
 // TCP_NODELAY on a connected socket (after accept or connect); errors are ignored.
 void set_low_latency(boost::asio::ip::tcp::socket& socket) noexcept;
 
+// Can this machine bind the IPv6 loopback ::1? (Containers often have no IPv6.)
+bool ipv6_loopback_available();
+
 }  // namespace hostio

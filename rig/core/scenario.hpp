@@ -88,7 +88,7 @@ struct FaultSpec {
 struct LinkSpec {
   std::string port = "emulator";      // --port overrides
   int baud = 0;                       // emulator pacing; 0 = unpaced
-  int batch = 128;                    // samples per SAMPLES frame
+  int batch = static_cast<int>(drivers::kMaxBatchSamples);  // samples per SAMPLES frame (default: the most)
   int window = 8;                     // frames in flight
   int timeout_ms = 1000;              // per-frame reply timeout
   int run_timeout_s = 0;              // whole stream; 0 = derived from the sample count

@@ -4,7 +4,7 @@ file(GLOB RIG_DRIVERS_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*
 foreach(src ${RIG_DRIVERS_TESTS})
   get_filename_component(name ${src} NAME_WE)
   add_executable(drivers_${name} ${src})
-  target_link_libraries(drivers_${name} PRIVATE rig_warnings rig::drivers GTest::gtest_main)
+  target_link_libraries(drivers_${name} PRIVATE rig_warnings rig::drivers hostio GTest::gtest_main)
   if(TARGET dsp_c3x)
     target_link_libraries(drivers_${name} PRIVATE dsp_c3x)
   endif()

@@ -18,6 +18,7 @@
 #include "drivers/emulator_transport.hpp"
 #include "drivers/link_session.hpp"
 #include "drivers/open_transport.hpp"
+#include "hostio/tcp.hpp"
 #include "support.hpp"
 
 using namespace drivers;
@@ -26,17 +27,9 @@ using asio::ip::tcp;
 
 namespace {
 
-bool have_ipv6_loopback() {
-  asio::io_context io;
-  tcp::acceptor a(io);
-  boost::system::error_code ec;
-  a.open(tcp::v6(), ec);
-  if (!ec) a.bind({asio::ip::make_address("::1"), 0}, ec);
-  return !ec;
-}
 #define REQUIRE_IPV6()                                                                     \
   do {                                                                                     \
-    if (!have_ipv6_loopback()) GTEST_SKIP() << "IPv6 loopback ::1 not available here";     \
+    if (!hostio::ipv6_loopback_available()) GTEST_SKIP() << "IPv6 loopback ::1 not available here";     \
   } while (0)
 
 // An echo server for one connection on `address` (port 0), in a thread.

@@ -38,24 +38,32 @@ inline constexpr auto kReplyTimeout = 5s;  // generous: ASan builds on a loaded 
 
 // ---- the emulator process ----
 
+// Forks and execs vc33-emu with `args`; in the child, `out` becomes its stdout and `err`, if >= 0,
+// its stderr. It gets PR_SET_PDEATHSIG, so it never outlives a crashed test.
+inline pid_t spawn_emulator(const std::vector<std::string>& args, int out, int err) {
+  std::vector<std::string> argv_s{VC33_EMU_PATH};
+  argv_s.insert(argv_s.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : argv_s) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  const pid_t pid = ::fork();
+  if (pid < 0) throw std::runtime_error("fork");
+  if (pid == 0) {
+    ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+    ::dup2(out, STDOUT_FILENO);
+    if (err >= 0) ::dup2(err, STDERR_FILENO);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  return pid;
+}
+
 class Emulator {
  public:
   explicit Emulator(const std::vector<std::string>& args) {
     int out[2];
     if (::pipe2(out, O_CLOEXEC) != 0) throw std::runtime_error("pipe2");
-    std::vector<std::string> argv_s{VC33_EMU_PATH};
-    argv_s.insert(argv_s.end(), args.begin(), args.end());
-    std::vector<char*> argv;
-    for (auto& a : argv_s) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    pid_ = ::fork();
-    if (pid_ < 0) throw std::runtime_error("fork");
-    if (pid_ == 0) {
-      ::prctl(PR_SET_PDEATHSIG, SIGKILL);  // never outlive a crashed test
-      ::dup2(out[1], STDOUT_FILENO);
-      ::execv(argv[0], argv.data());
-      ::_exit(127);
-    }
+    pid_ = spawn_emulator(args, out[1], -1);
     ::close(out[1]);
     stdout_fd_ = out[0];
     address_ = read_line(10s);
@@ -216,21 +224,9 @@ struct EmulatorRun {
 inline EmulatorRun run_emulator(const std::vector<std::string>& args) {
   int err[2];
   if (::pipe2(err, O_CLOEXEC) != 0) throw std::runtime_error("pipe2");
-  std::vector<std::string> argv_s{VC33_EMU_PATH};
-  argv_s.insert(argv_s.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& a : argv_s) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  const pid_t pid = ::fork();
-  if (pid < 0) throw std::runtime_error("fork");
-  if (pid == 0) {
-    ::prctl(PR_SET_PDEATHSIG, SIGKILL);
-    const int devnull = ::open("/dev/null", O_WRONLY);
-    ::dup2(devnull, STDOUT_FILENO);
-    ::dup2(err[1], STDERR_FILENO);
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
-  }
+  const int devnull = ::open("/dev/null", O_WRONLY | O_CLOEXEC);
+  const pid_t pid = spawn_emulator(args, devnull, err[1]);
+  ::close(devnull);
   ::close(err[1]);
   EmulatorRun r;
   char buf[1024];

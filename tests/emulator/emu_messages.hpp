@@ -4,16 +4,17 @@
 
 #include <cstdint>
 #include <cstring>
-#include <stdexcept>
 #include <vector>
 
 #include <gtest/gtest.h>
 
 extern "C" {
 #include "c3x_float.h"
+#include "fw_kf_ops.h"
 #include "kf_core.h"
 #include "wire.h"
 }
+#include "wire_frames.hpp"
 
 namespace emu_test {
 
@@ -49,20 +50,11 @@ inline wire_configure paper_config() {
   return c;
 }
 
+// The filter core's configuration of a CONFIGURE: the firmware's own copy (generated from wire.h's
+// field table).
 inline kf_config to_kf(const wire_configure& w) {
   kf_config k{};
-  k.form = w.form;
-  k.p = w.p;
-  k.q = w.q;
-  for (int i = 0; i < 4; ++i) k.phi_word[i] = w.phi_word[i], k.gain_word[i] = w.gain_word[i];
-  for (int i = 0; i < 3; ++i) k.theta_word[i] = w.theta_word[i];
-  k.q_word = w.q_word;
-  k.r_word = w.r_word;
-  k.p0_word = w.p0_word;
-  k.bias_word = w.bias_word;
-  k.trend1_word = w.trend1_word;
-  k.trend2_word = w.trend2_word;
-  k.dt_word = w.dt_word;
+  fw_kf_config_from_wire(&w, &k);
   return k;
 }
 
@@ -99,12 +91,6 @@ inline wire_frame configure_frame(unsigned seq, const wire_configure& c) {
 }
 
 // The bytes of `f` on the line: COBS and the delimiter.
-inline Bytes encode_frame(const wire_frame& f) {
-  Bytes out(WIRE_MAX_ENCODED);
-  const std::size_t n = wire_encode(&f, out.data(), out.size());
-  if (n == 0) throw std::runtime_error("wire_encode");
-  out.resize(n);
-  return out;
-}
+using dsp::wire::encode_frame;
 
 }  // namespace emu_test

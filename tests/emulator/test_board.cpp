@@ -297,3 +297,39 @@ TEST(BoardRealtime, WithoutRealtimeEverythingIsReadyAtOnce) {
 }
 
 }  // namespace
+
+// The firmware's CONFIGURE -> kf_config copy (generated from wire.h's field table): every field
+// lands in the field of its name, written out here by hand, with a value no other field has.
+TEST(FirmwareConfigCopy, EveryFieldByName) {
+  wire_configure w{};
+  w.form = 3;
+  w.p = 4;
+  w.q = 2;
+  for (unsigned i = 0; i < 4; ++i) w.phi_word[i] = 0x100u + i, w.gain_word[i] = 0x200u + i;
+  for (unsigned i = 0; i < 3; ++i) w.theta_word[i] = 0x300u + i;
+  w.q_word = 0x401;
+  w.r_word = 0x402;
+  w.p0_word = 0x403;
+  w.bias_word = 0x404;
+  w.trend1_word = 0x405;
+  w.trend2_word = 0x406;
+  w.dt_word = 0x407;
+  kf_config k{};
+  fw_kf_config_from_wire(&w, &k);
+  EXPECT_EQ(k.form, 3u);
+  EXPECT_EQ(k.p, 4u);
+  EXPECT_EQ(k.q, 2u);
+  for (unsigned i = 0; i < 4; ++i) {
+    EXPECT_EQ(k.phi_word[i], 0x100u + i);
+    EXPECT_EQ(k.gain_word[i], 0x200u + i);
+  }
+  for (unsigned i = 0; i < 3; ++i) EXPECT_EQ(k.theta_word[i], 0x300u + i);
+  EXPECT_EQ(k.q_word, 0x401u);
+  EXPECT_EQ(k.r_word, 0x402u);
+  EXPECT_EQ(k.p0_word, 0x403u);
+  EXPECT_EQ(k.bias_word, 0x404u);
+  EXPECT_EQ(k.trend1_word, 0x405u);
+  EXPECT_EQ(k.trend2_word, 0x406u);
+  EXPECT_EQ(k.dt_word, 0x407u);
+  EXPECT_EQ(KF_FORM_STEADY, static_cast<unsigned>(WIRE_FORM_STEADY));
+}

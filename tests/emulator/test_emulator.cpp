@@ -2,6 +2,7 @@
 // codec. Independent reference for the outputs: the filter core run in this process on the same
 // words (the emulator must transport and sequence them, not compute anything of its own).
 #include "emu_harness.hpp"
+#include "hostio/tcp.hpp"
 
 namespace {
 
@@ -291,17 +292,6 @@ TEST(Emulator, TcpServesOneClientAtATimeAndKeepsState) {
 }
 
 namespace {
-bool have_ipv6_loopback() {
-  const int fd = ::socket(AF_INET6, SOCK_STREAM | SOCK_CLOEXEC, 0);
-  if (fd < 0) return false;
-  sockaddr_in6 sa{};
-  sa.sin6_family = AF_INET6;
-  sa.sin6_addr = in6addr_loopback;
-  const bool ok = ::bind(fd, reinterpret_cast<sockaddr*>(&sa), sizeof sa) == 0;
-  ::close(fd);
-  return ok;
-}
-
 // A HELLO round trip on a fresh TCP connection to `address`.
 void expect_tcp_hello(const std::string& address) {
   Link link = Link::connect_address(address);
@@ -321,7 +311,7 @@ TEST(Emulator, TcpOnLocalhostByName) {
 
 // IPv6: the address line brackets the host, tcp://[::1]:PORT, which rig's --port parses.
 TEST(Emulator, TcpOnIpv6LoopbackPrintsABracketedAddress) {
-  if (!have_ipv6_loopback()) GTEST_SKIP() << "IPv6 loopback ::1 not available here";
+  if (!hostio::ipv6_loopback_available()) GTEST_SKIP() << "IPv6 loopback ::1 not available here";
   Emulator emu({"--tcp", "[::1]:0", "--log-level", "warn"});
   ASSERT_EQ(emu.address().rfind("tcp://[::1]:", 0), 0u) << emu.address();
   EXPECT_GT(std::stoi(emu.address().substr(12)), 0);

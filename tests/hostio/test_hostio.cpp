@@ -29,15 +29,6 @@ using asio::ip::tcp;
 using Clock = std::chrono::steady_clock;
 using namespace std::chrono_literals;
 
-bool have_ipv6_loopback() {
-  asio::io_context io;
-  tcp::acceptor a(io);
-  boost::system::error_code ec;
-  a.open(tcp::v6(), ec);
-  if (!ec) a.bind({asio::ip::make_address("::1"), 0}, ec);
-  return !ec;
-}
-
 // Reads n bytes from fd (blocking).
 std::string read_n(int fd, std::size_t n) {
   std::string out;
@@ -109,7 +100,7 @@ TEST(HostPort, JoinsWithBracketsAroundIpv6SoSplitGetsItBack) {
 // listen, connect, bytes both ways, for each way of naming the loopback
 TEST(Tcp, ListenAndConnectOnEveryLoopbackName) {
   std::vector<std::string> hosts = {"127.0.0.1", "localhost"};
-  if (have_ipv6_loopback()) hosts.push_back("::1");
+  if (hostio::ipv6_loopback_available()) hosts.push_back("::1");
   else std::fprintf(stderr, "IPv6 loopback ::1 not available here: its case is skipped\n");
   for (const std::string& host : hosts) {
     SCOPED_TRACE(host);
