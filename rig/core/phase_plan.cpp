@@ -38,7 +38,7 @@ Plan plan_phase(const Scenario& sc, const SourceRecord& src, const Calibration& 
   else if (f.r_rule == "value") r = f.r_value;
   else r = *cal.residual_variance;  // residual: variance of the model's one-step error
   auto& mc = plan.model;
-  mc.form = static_cast<dsp::filter::Form>(f.form);  // KF_FORM_* == WIRE_FORM_*: checked in fw_kf_ops.c
+  mc.form = static_cast<dsp::filter::Form>(f.form);  // the filter core's forms are the wire's (fw_kf_ops.c checks)
   mc.phi = cal.phi;
   mc.theta = cal.theta;
   mc.sigma2 = q;
