@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "drivers/board_types.hpp"
 #include "rig/analysis/dynamics.hpp"
 #include "rig/core/metric_registry.hpp"
 
@@ -70,8 +71,8 @@ struct ScoringSpec {
 };
 
 struct FilterSpec {
-  enum class Form { Paper, Arma, Steady };
-  Form form = Form::Paper;
+  using Form = drivers::FilterForm;  // the board's forms (paper, arma, steady), names and values
+  Form form = Form::paper;
   std::string model = "fit";          // "fit" (fit the source), "paper", or a model file
   std::string fit = "ARMA(2,1)";      // order fitted when model = "fit"
   // Q = sigma_a^2: "model" takes the model's innovation variance, else q_value.
@@ -98,7 +99,7 @@ struct FaultSpec {
 struct LinkSpec {
   std::string port = "emulator";      // --port overrides
   int baud = 0;                       // emulator pacing; 0 = unpaced
-  int batch = 128;                    // samples per SAMPLES frame
+  int batch = static_cast<int>(drivers::kMaxBatchSamples);  // samples per SAMPLES frame (default: the most)
   int window = 8;                     // frames in flight
   int timeout_ms = 1000;              // per-frame reply timeout
   int run_timeout_s = 0;              // whole stream; 0 = derived from the sample count

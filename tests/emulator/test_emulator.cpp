@@ -2,6 +2,7 @@
 // codec. Independent reference for the outputs: the filter core run in this process on the same
 // words (the emulator must transport and sequence them, not compute anything of its own).
 #include "emu_harness.hpp"
+#include "hostio/tcp.hpp"
 
 namespace {
 
@@ -288,6 +289,47 @@ TEST(Emulator, TcpServesOneClientAtATimeAndKeepsState) {
   const wire_status s = expect_status(again, 1);
   EXPECT_EQ(s.state, WIRE_STATE_READY);
   EXPECT_EQ(s.next_index, 10u);
+}
+
+namespace {
+// A HELLO round trip on a fresh TCP connection to `address`.
+void expect_tcp_hello(const std::string& address) {
+  Link link = Link::connect_address(address);
+  link.send_raw({0x00});
+  link.send(empty_request(WIRE_HELLO, 1));
+  EXPECT_EQ(expect_hello(link, 1).proto_version, WIRE_PROTOCOL_VERSION);
+}
+}  // namespace
+
+// --tcp takes a host name (it said "Invalid argument" for localhost) and prints a numeric address.
+TEST(Emulator, TcpOnLocalhostByName) {
+  Emulator emu({"--tcp", "localhost:0", "--log-level", "warn"});
+  const bool v4 = emu.address().rfind("tcp://127.0.0.1:", 0) == 0, v6 = emu.address().rfind("tcp://[::1]:", 0) == 0;
+  EXPECT_TRUE(v4 || v6) << emu.address();
+  expect_tcp_hello(emu.address());
+}
+
+// IPv6: the address line brackets the host, tcp://[::1]:PORT, which rig's --port parses.
+TEST(Emulator, TcpOnIpv6LoopbackPrintsABracketedAddress) {
+  if (!hostio::ipv6_loopback_available()) GTEST_SKIP() << "IPv6 loopback ::1 not available here";
+  Emulator emu({"--tcp", "[::1]:0", "--log-level", "warn"});
+  ASSERT_EQ(emu.address().rfind("tcp://[::1]:", 0), 0u) << emu.address();
+  EXPECT_GT(std::stoi(emu.address().substr(12)), 0);
+  expect_tcp_hello(emu.address());
+}
+
+TEST(Emulator, TcpAddressErrorsExitTwoSayingWhy) {
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"::1:0", "an IPv6 host goes in brackets"},
+      {"127.0.0.1:65536", "is not a TCP port number (0 to 65535)"},
+      {"127.0.0.1:-1", "is not a TCP port number"},
+      {"no-such-host.invalid:0", "cannot set up the link: resolving no-such-host.invalid:0"},
+  };
+  for (const auto& [address, why] : bad) {
+    const EmulatorRun r = run_emulator({"--tcp", address});
+    EXPECT_EQ(r.exit_code, 2) << address;
+    EXPECT_NE(r.err.find(why), std::string::npos) << address << ": " << r.err;
+  }
 }
 
 TEST(Emulator, SigtermAndSigintExitZeroWithinASecond) {
