@@ -64,6 +64,7 @@ rig::db::CriterionRecord judge(const Criterion& c, const MetricSheet& sheet) {
   r.value = v;
   if (std::isnan(v)) return r;  // not measured: fails (an infinite value is compared like any other)
   const double f = def->marginal_fraction;
+  r.marginal_band = f;
   switch (c.comparator) {
     case Comparator::at_least:
       r.pass = v >= c.lower;

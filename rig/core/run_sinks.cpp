@@ -118,7 +118,8 @@ void DatabaseSink::finish(const Scenario& sc, RunOutcome& out, const RunArtifact
     if (out.status == RunOutcome::Status::Error) {
       const std::string kind =
           out.error_kind == drivers::ErrorKind::none ? std::string() : std::string(drivers::to_string(out.error_kind));
-      db_.abort_run(id, out.reason, out.failed_phase ? std::string(to_string(*out.failed_phase)) : std::string(), kind);
+      db_.abort_run(id, out.reason, out.failed_phase ? std::string(to_string(*out.failed_phase)) : std::string(), kind,
+                    out.duration_s);
     } else {
       rig::db::RunResult r;
       r.status = out.status == RunOutcome::Status::Passed ? rig::db::RunStatus::kPassed : rig::db::RunStatus::kFailed;
@@ -130,6 +131,7 @@ void DatabaseSink::finish(const Scenario& sc, RunOutcome& out, const RunArtifact
       r.link_stats = artifacts.link_stats;
       r.signal_unit = out.signal_unit;
       r.segments = out.segments;
+      r.duration_s = out.duration_s;
       db_.finish_run(id, r);
     }
   } catch (const std::exception& e) {

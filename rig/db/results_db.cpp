@@ -154,6 +154,11 @@ ALTER TABLE runs ADD COLUMN failed_phase TEXT;
 ALTER TABLE runs ADD COLUMN error_kind TEXT;
 )sql",
      recover_schema2_failures},
+    {"runs get the wall time the console prints (duration_s); criteria keep their metric's marginal band",
+     R"sql(
+ALTER TABLE runs ADD COLUMN duration_s REAL;
+ALTER TABLE criteria ADD COLUMN marginal_band REAL NOT NULL DEFAULT 0 CHECK (marginal_band >= 0);
+)sql"},
 };
 constexpr int kLatestVersion = static_cast<int>(sizeof kMigrations / sizeof kMigrations[0]);
 
@@ -409,10 +414,11 @@ void insert_criterion(sqlite3* db, const std::string& path, std::int64_t run_id,
   if (c.marginal && !c.pass) throw std::invalid_argument(fmt::format("criterion {}: marginal but failed", c.metric));
   Stmt st(db, path,
           "INSERT INTO criteria (run_id, metric, grp, comparison, limit_lo, limit_hi, value, unit, pass, marginal, "
-          "keys, origin) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+          "keys, origin, marginal_band) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
   st.bind(1, run_id).bind(2, c.metric).bind(3, c.group).bind(4, c.comparison).bind(5, c.lower).bind(6, c.upper);
   st.bind(7, c.value).bind(8, c.unit).bind(9, static_cast<std::int64_t>(c.pass ? 1 : 0));
   st.bind(10, static_cast<std::int64_t>(c.marginal ? 1 : 0)).bind(11, c.keys).bind(12, c.origin);
+  st.bind(13, std::isfinite(c.marginal_band) && c.marginal_band > 0 ? c.marginal_band : 0.0);
   st.run();
 }
 
@@ -503,7 +509,7 @@ const char* kRunSelect =
     "SELECT r.id, COALESCE(s.name, ''), COALESCE(s.sha256, ''), r.status, r.reason, r.started_at, "
     "COALESCE(r.ended_at, ''), r.host, r.operator, r.rig_version, r.port, r.writer_pid, r.sample_count, r.seed, "
     "b.board_id, b.fw_version, b.float_format, r.link_stats, r.signal_unit, r.segments, "
-    "COALESCE(r.failed_phase, ''), COALESCE(r.error_kind, ''), r.recorded_schema "
+    "COALESCE(r.failed_phase, ''), COALESCE(r.error_kind, ''), r.recorded_schema, r.duration_s "
     "FROM runs r LEFT JOIN scenarios s ON s.id = r.scenario_id LEFT JOIN boards b ON b.id = r.board_id ";
 
 RunRecord read_run(Stmt& st) {
@@ -530,6 +536,7 @@ RunRecord read_run(Stmt& st) {
   r.failed_phase = st.text(20);
   r.error_kind = st.text(21);
   r.recorded_schema = static_cast<int>(st.i64(22));
+  if (!st.is_null(23)) r.duration_s = st.real(23);
   return r;
 }
 
@@ -726,10 +733,11 @@ std::int64_t ResultsDb::begin_run(const RunInfo& info) {
   WriteTxn txn(db_, path_);
   Stmt st(db_, path_,
           "INSERT INTO runs (scenario_id, board_id, started_at, host, operator, rig_version, port, status, "
-          "writer_pid, seed) VALUES (?, ?, ?, ?, ?, ?, ?, 'running', ?, ?)");
+          "writer_pid, seed, recorded_schema) VALUES (?, ?, ?, ?, ?, ?, ?, 'running', ?, ?, ?)");
   st.bind(1, info.scenario_ref).bind(2, info.board_ref).bind(3, utc_now_iso8601()).bind(4, this_host());
   st.bind(5, info.operator_name).bind(6, info.rig_version).bind(7, info.port);
   st.bind(8, static_cast<std::int64_t>(::getpid())).bind(9, info.seed);
+  st.bind(10, static_cast<std::int64_t>(kLatestVersion));  // the column's default is the version that added it
   st.run();
   const std::int64_t id = sqlite3_last_insert_rowid(db_);
   txn.commit();
@@ -767,26 +775,26 @@ void ResultsDb::finish_run(std::int64_t run_id, const RunResult& result) {
   for (const auto& s : result.streams) insert_stream(db_, path_, run_id, s);
   Stmt st(db_, path_,
           "UPDATE runs SET status = ?, reason = ?, ended_at = ?, sample_count = ?, link_stats = ?, signal_unit = ?, "
-          "segments = ? WHERE id = ? AND status = 'running'");
+          "segments = ?, duration_s = ? WHERE id = ? AND status = 'running'");
   st.bind(1, to_string(result.status)).bind(2, result.reason).bind(3, utc_now_iso8601()).bind(4, result.sample_count);
   if (result.link_stats.is_null()) st.bind_null(5); else st.bind(5, result.link_stats.dump());
   st.bind(6, result.signal_unit);
   if (result.segments.is_null()) st.bind_null(7); else st.bind(7, result.segments.dump());
-  st.bind(8, run_id).run();
+  st.bind(8, result.duration_s).bind(9, run_id).run();
   txn.commit();
 }
 
 void ResultsDb::abort_run(std::int64_t run_id, const std::string& reason, const std::string& phase,
-                          const std::string& error_kind) {
+                          const std::string& error_kind, std::optional<double> duration_s) {
   WriteTxn txn(db_, path_);
   check_run_running(db_, path_, run_id);
   Stmt st(db_, path_,
-          "UPDATE runs SET status = 'aborted', reason = ?, ended_at = ?, failed_phase = ?, error_kind = ? "
-          "WHERE id = ? AND status = 'running'");
+          "UPDATE runs SET status = 'aborted', reason = ?, ended_at = ?, failed_phase = ?, error_kind = ?, "
+          "duration_s = ? WHERE id = ? AND status = 'running'");
   st.bind(1, reason).bind(2, utc_now_iso8601());
   if (phase.empty()) st.bind_null(3); else st.bind(3, phase);
   if (error_kind.empty()) st.bind_null(4); else st.bind(4, error_kind);
-  st.bind(5, run_id).run();
+  st.bind(5, duration_s).bind(6, run_id).run();
   txn.commit();
 }
 
@@ -868,7 +876,8 @@ std::vector<Metric> ResultsDb::get_metrics(std::int64_t run_id) {
 
 std::vector<CriterionRecord> ResultsDb::get_criteria(std::int64_t run_id) {
   Stmt st(db_, path_,
-          "SELECT metric, grp, comparison, limit_lo, limit_hi, value, unit, pass, marginal, keys, origin FROM criteria "
+          "SELECT metric, grp, comparison, limit_lo, limit_hi, value, unit, pass, marginal, keys, origin, marginal_band "
+          "FROM criteria "
           "WHERE run_id = ? ORDER BY id");
   st.bind(1, run_id);
   std::vector<CriterionRecord> out;
@@ -885,6 +894,7 @@ std::vector<CriterionRecord> ResultsDb::get_criteria(std::int64_t run_id) {
     c.marginal = st.i64(8) != 0;
     c.keys = st.text(9);
     c.origin = st.text(10);
+    c.marginal_band = st.real(11);
     out.push_back(std::move(c));
   }
   return out;

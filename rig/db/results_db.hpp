@@ -98,6 +98,9 @@ struct CriterionRecord {
   // "run": judged by the run. Migrated from schema 2: "schema-2" (its metrics row), or
   // "schema-2-reason" (a failure schema 2 overwrote, recovered from the run's reason).
   std::string origin = "run";
+  // The metric's marginal band as a fraction (of the limit for >= and <=, of the band's width for
+  // `within`; docs/metrics.md); 0: none, and for rows stored before schema 4.
+  double marginal_band = 0.0;
 
   std::string limit_text() const;      // ">= 10", "<= 5e-05", "within [0.9, 1.1]", "== 0"
   std::string verdict() const;         // "pass", "marginal", "fail"
@@ -140,6 +143,7 @@ struct RunRecord {
   std::string failed_phase;            // aborted runs: source, calibrate, plan, connect, stream, score, record
   std::string error_kind;              // aborted runs: the drivers' ErrorKind when the link failed
   int recorded_schema = 0;             // schema version the run was written by (2: migrated)
+  std::optional<double> duration_s;    // the run's wall time as the console printed it; none before schema 4
 };
 
 // What finish_run stores, in one transaction. The status must agree with the criteria: 'passed'
@@ -154,6 +158,7 @@ struct RunResult {
   nlohmann::json link_stats;           // null for none
   std::string signal_unit;
   nlohmann::json segments;             // null for none
+  std::optional<double> duration_s;    // the run's wall time, the figure the console prints
 };
 
 struct RunFilter {
@@ -199,7 +204,7 @@ class ResultsDb {
   void finish_run(std::int64_t run_id, const RunResult& result);
   // 'aborted' with the reason; `phase` and `error_kind` (drivers::ErrorKind name) when known.
   void abort_run(std::int64_t run_id, const std::string& reason, const std::string& phase = {},
-                 const std::string& error_kind = {});
+                 const std::string& error_kind = {}, std::optional<double> duration_s = std::nullopt);
 
   // Runs left 'running' by a dead writer on this host (or stale on another host) become
   // 'aborted'. Called at open unless OpenOptions::recover is false; returns the runs touched.

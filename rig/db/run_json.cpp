@@ -39,6 +39,7 @@ nlohmann::json criterion_to_json(const CriterionRecord& c) {
   j["pass"] = c.pass;
   j["keys"] = c.keys;
   j["origin"] = c.origin;
+  j["marginal_band"] = c.marginal_band;
   return j;
 }
 
@@ -81,6 +82,7 @@ nlohmann::json run_to_json(const RunRecord& r, std::span<const Metric> metrics,
   j["failed_phase"] = text_or_null(r.failed_phase);
   j["error_kind"] = text_or_null(r.error_kind);
   j["recorded_schema"] = r.recorded_schema;
+  j["duration_s"] = r.duration_s ? nlohmann::json(*r.duration_s) : nlohmann::json(nullptr);
   nlohmann::json cs = nlohmann::json::array();
   for (const auto& c : criteria) cs.push_back(criterion_to_json(c));
   j["criteria"] = std::move(cs);

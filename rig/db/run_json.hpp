@@ -4,9 +4,10 @@
 //    null), "board": {"board_id", "fw_version" ("major.minor"), "float_format"} or null,
 //    "link_stats" (object or null), "signal_unit", "segments" (object or null),
 //    "failed_phase" and "error_kind" (null unless aborted with them), "recorded_schema",
+//    "duration_s" (the console's wall time; null for runs before schema 4),
 //    "criteria": [{"metric", "group", "comparison", "lower", "upper" (null when not a bound),
 //                  "limit" (text), "value" (null for NaN), "unit", "verdict" ("pass", "marginal",
-//                  "fail"), "pass", "keys", "origin"}],
+//                  "fail"), "pass", "keys", "origin", "marginal_band" (fraction, 0 for none)}],
 //    "criteria_passed", "criteria_total",
 //    "metrics": [{"name", "value" (null for NaN), "unit", "group", "detail"}]}
 // Documented in docs/database.md.

@@ -300,3 +300,34 @@ TEST(RoundTrip, StatusMustAgreeWithCriteria) {
   EXPECT_EQ(run->failed_phase, "stream");
   EXPECT_EQ(run->error_kind, "timeout");
 }
+
+// Schema 4: the console's wall time on the run (finished and aborted), the marginal band on the
+// criterion; both absent (NULL, 0) when not given.
+TEST(RoundTrip, DurationAndMarginalBand) {
+  TempDir dir;
+  auto db = ResultsDb::open(dir.file("d.sqlite"));
+  const auto id = db.begin_run({});
+  EXPECT_FALSE(db.get_run(id)->duration_s);
+  RunResult r;
+  r.status = RunStatus::kPassed;
+  r.criteria = {criterion("variance_reduction", ">=", 10.0, std::nullopt, 10.5, true, true),
+                criterion("board_resets", "<=", std::nullopt, 0.0, 0.0, true)};
+  r.criteria[0].marginal_band = 0.1;
+  r.duration_s = 1.125;
+  db.finish_run(id, r);
+  EXPECT_EQ(db.get_run(id)->duration_s, 1.125);
+  const auto cs = db.get_criteria(id);
+  ASSERT_EQ(cs.size(), 2u);
+  EXPECT_EQ(cs[0].marginal_band, 0.1);
+  EXPECT_EQ(cs[1].marginal_band, 0.0);
+  EXPECT_EQ(criterion_to_json(cs[0])["marginal_band"], 0.1);
+  EXPECT_EQ(run_to_json(*db.get_run(id), {}, cs)["duration_s"], 1.125);
+
+  const auto aborted = db.begin_run({});
+  db.abort_run(aborted, "stopped", "stream", "timeout", 0.75);
+  EXPECT_EQ(db.get_run(aborted)->duration_s, 0.75);
+  const auto unknown = db.begin_run({});
+  db.abort_run(unknown, "stopped");
+  EXPECT_FALSE(db.get_run(unknown)->duration_s);
+  EXPECT_TRUE(run_to_json(*db.get_run(unknown), {}, {})["duration_s"].is_null());
+}
