@@ -59,6 +59,18 @@ void add_allan(MetricSheet& sheet, const char* prefix, std::span<const double> y
       adev.push_back(p.adev);
     }
     nlohmann::json detail = {{"tau", tau}, {"adev", adev}, {"samples", y.size()}};
+    // Where each slope line was read, in the curve's units (the report draws the lines from these).
+    nlohmann::json read_off = nlohmann::json::object();
+    const auto& pts = curve.points;
+    if (terms.arw.found)
+      read_off["arw"] = {{"point", terms.arw.point}, {"slope", -0.5}, {"tau_s", 1.0}, {"adev", terms.arw.value}};
+    if (terms.bias_instability.found)
+      read_off["bias_instability"] = {{"point", terms.bias_instability.point}, {"slope", 0.0},
+                                      {"tau_s", pts[terms.bias_instability.point].tau_s},
+                                      {"adev", pts[terms.bias_instability.point].adev}};
+    if (terms.rrw.found)
+      read_off["rrw"] = {{"point", terms.rrw.point}, {"slope", 0.5}, {"tau_s", 3.0}, {"adev", terms.rrw.value}};
+    detail["read_off"] = std::move(read_off);
     if (!terms.arw.found) detail["why"] = "no slope -1/2 region in the Allan deviation";
     sheet.add(arw, terms.arw.found ? terms.arw.value : std::nan(""), detail);
     if (terms.bias_instability.found) sheet.add(bi, terms.bias_instability.value);
@@ -84,7 +96,23 @@ void score_conformance(const ScoreInput& in, const Series& s, MetricSheet& sheet
   Deviation dev = deviation(s.filtered, ref);
   sheet.add("max_reference_deviation", dev.max_abs,
             {{"worst_index", dev.worst_index}, {"board", s.filtered[dev.worst_index]}, {"reference", ref[dev.worst_index]}});
-  sheet.add("rms_reference_deviation", dev.rms);
+  // The signed mean of board - reference, also in units of the single-precision ULP of the
+  // reference value (2^(floor(log2|ref|) - 23)): a C3x board's STF truncates toward -inf, which
+  // puts it about -0.5 ULP below a round-to-nearest reference on average (docs/c3x-float.md).
+  long double diff_sum = 0, ulp_sum = 0;
+  std::size_t ulp_count = 0;
+  for (std::size_t k = 0; k < ref.size(); ++k) {
+    const double d = s.filtered[k] - ref[k];
+    diff_sum += d;
+    if (ref[k] != 0.0 && std::isfinite(ref[k])) {
+      ulp_sum += d / std::ldexp(1.0, std::ilogb(ref[k]) - 23);
+      ++ulp_count;
+    }
+  }
+  sheet.add("rms_reference_deviation", dev.rms,
+            {{"mean", ref.empty() ? NAN : static_cast<double>(diff_sum / static_cast<long double>(ref.size()))},
+             {"mean_ulp", ulp_count ? static_cast<double>(ulp_sum / static_cast<long double>(ulp_count)) : NAN},
+             {"ulp", "single precision: 2^(floor(log2|reference|) - 23)"}});
 
   const unsigned format = in.board.float_format;
   if (format != WIRE_FLOAT_C3X && format != WIRE_FLOAT_IEEE32) {
@@ -212,6 +240,31 @@ void score_model(const ScoreInput& in, MetricSheet& sheet) {
               {{"name", cal.fit->name()}, {"ar", cal.fit->ar}, {"ma", cal.fit->ma}, {"sigma2", cal.fit->sigma2}});
 }
 
+// The tracking figure for the report: signal, response and their difference from the first
+// non-zero signal sample (the samples `tracking` scores) as min/max per bucket of at most
+// kTraceBuckets buckets, so every excursion stays visible at a fixed size.
+constexpr std::size_t kTraceBuckets = 600;
+nlohmann::json tracking_trace(std::span<const double> signal, std::span<const double> response, std::size_t offset) {
+  std::size_t first = 0;
+  while (first < signal.size() && signal[first] == 0.0) ++first;
+  const std::size_t n = signal.size() - first, buckets = std::min(n, kTraceBuckets);
+  nlohmann::json smin = nlohmann::json::array(), smax = smin, rmin = smin, rmax = smin, emin = smin, emax = smin,
+                 at = smin;
+  for (std::size_t b = 0; b < buckets; ++b) {
+    const std::size_t lo = first + b * n / buckets, hi = first + (b + 1) * n / buckets;
+    double s0 = INFINITY, s1 = -INFINITY, r0 = INFINITY, r1 = -INFINITY, e0 = INFINITY, e1 = -INFINITY;
+    for (std::size_t k = lo; k < hi; ++k) {
+      s0 = std::min(s0, signal[k]), s1 = std::max(s1, signal[k]);
+      r0 = std::min(r0, response[k]), r1 = std::max(r1, response[k]);
+      e0 = std::min(e0, response[k] - signal[k]), e1 = std::max(e1, response[k] - signal[k]);
+    }
+    at.push_back(offset + lo), smin.push_back(s0), smax.push_back(s1), rmin.push_back(r0), rmax.push_back(r1);
+    emin.push_back(e0), emax.push_back(e1);
+  }
+  return {{"first_sample", offset + first}, {"samples", n}, {"bucket_first_sample", at}, {"signal_min", smin},
+          {"signal_max", smax}, {"response_min", rmin}, {"response_max", rmax}, {"error_min", emin}, {"error_max", emax}};
+}
+
 // The rate signals on the scored segment: response = output - (the calibration's bias + trend).
 void score_dynamics(const ScoreInput& in, const Series& s, MetricSheet& sheet) {
   const char* names[] = {"tracking_error_rms", "tracking_delay_s", "tracking_gain"};
@@ -229,7 +282,7 @@ void score_dynamics(const ScoreInput& in, const Series& s, MetricSheet& sheet) {
   const std::span<const double> truth(in.source.signal.data() + scored.begin, scored.size());
   try {
     Tracking tr = tracking(truth, response, rate, static_cast<std::size_t>(5 * rate));
-    sheet.add("tracking_error_rms", tr.rms_error, {{"samples", tr.samples}});
+    sheet.add("tracking_error_rms", tr.rms_error, {{"samples", tr.samples}, {"trace", tracking_trace(truth, response, scored.begin)}});
     sheet.add("tracking_delay_s", tr.delay_s);
     sheet.add("tracking_gain", tr.gain);
   } catch (const std::invalid_argument& e) {
