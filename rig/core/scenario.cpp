@@ -432,6 +432,7 @@ Scenario parse_scenario(const std::string& text, const fs::path& file, const fs:
   for (char c : s.name)
     if (static_cast<unsigned char>(c) < 0x20) r.fail(r.find("name"), "name", "must not contain control characters");
   s.purpose = r.string("purpose").value_or("");
+  s.reproduces = r.one_of("reproduces", "", {"paper-table2"});
 
   const toml::table* source = r.table("source");
   if (!source) r.fail(nullptr, "source", "required table [source] is missing");

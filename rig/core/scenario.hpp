@@ -109,6 +109,7 @@ struct Criterion {
 struct Scenario {
   std::string name;
   std::string purpose;
+  std::string reproduces;             // "paper-table2": the report sets Table 2 beside the figures; empty: none
   std::filesystem::path file;         // the file it came from
   std::string content;                // the file's exact text (stored with every run)
   std::string sha256;                 // of content

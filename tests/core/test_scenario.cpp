@@ -66,6 +66,8 @@ TEST(Scenario, PaperScenarioStatesThePapersCriteria) {
   EXPECT_EQ(s.source.samples, 100000u);
   EXPECT_DOUBLE_EQ(s.source.bias, 2.4899);
   EXPECT_EQ(s.filter.form, rig::core::FilterSpec::Form::Paper);
+  EXPECT_EQ(s.reproduces, "paper-table2");  // only this scenario sets Table 2 in its report
+  EXPECT_EQ(rig::core::load_scenario(fs::path(RIG_SOURCE_DIR) / "scenarios/soak.toml").reproduces, "");
   bool has_vr = false;
   for (const auto& c : s.acceptance)
     if (c.metric == "variance_reduction") {
@@ -123,6 +125,8 @@ TEST(Scenario, WrongSignLimitsAreRefused) {
 TEST(Scenario, BadEnumAndSyntax) {
   expect_error(with("form = \"paper\"", "form = \"magic\""), {"filter.form", "expected one of"});
   expect_error("name = \"x\"\n[source\n", {"bad.toml:2", "TOML syntax"});
+  expect_error(with("name = \"t\"", "name = \"t\"\nreproduces = \"table-9\""),
+               {"bad.toml:2", "reproduces", "expected one of \"paper-table2\""});
 }
 
 TEST(Scenario, NoCriteriaIsAnError) {
