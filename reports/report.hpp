@@ -1,30 +1,28 @@
-// HTML reports from the results database: one run (`rig report RUN`) and the trend of every
-// criterion over many runs (`rig report --trend`). Each is ONE self-contained HTML page: inline
-// CSS (system font stack), inline SVG plots, no scripts, no external requests. Every string that
-// comes from the database (scenario names and files, board data, reasons, hosts) is escaped.
-// Layout and plots: docs/reports.md.
+// HTML reports of stored runs: one run (`rig report RUN`) and the trend of every criterion over
+// many runs (`rig report --trend`). Each renders a plain view rig/db built (rig/db/run_view.hpp)
+// into ONE self-contained HTML page: inline CSS, inline SVG plots, no scripts, no external
+// requests. Every string from the database is escaped. Nothing here reads the database, parses a
+// scenario or recomputes a figure the run stored; what is computed here is presentation only
+// (histogram bins, envelopes of the stored streams, unit conversions of stored limits). Layout,
+// figures and their sources: docs/reports.md.
 #pragma once
 
-#include <cstdint>
 #include <string>
 
-#include "rig/db/results_db.hpp"
+#include "reports/html.hpp"
+#include "rig/db/run_view.hpp"
 
 namespace rig::reports {
 
-// The paper's Table 2 (Ma Xing et al. 2007), shown beside the measured figures.
+// The paper's tables (Ma Xing et al. 2007), set beside the measured figures of the paper
+// reproduction (a scenario with `reproduces = "paper-table2"`).
 struct PaperTable2 {
   static constexpr double kRawMean = 2.4899, kRawCovariance = 3.2716e-7, kRawVariance = 6.6358e-4;
   static constexpr double kFilteredMean = 2.4899, kFilteredCovariance = 1.6352e-9, kFilteredVariance = 3.6743e-5;
+  static constexpr double kTable1RawVariance = 4.3452e-7;  // Table 1, the same original series
 };
 
-// Throws std::invalid_argument when the run does not exist.
-std::string render_run_report(rig::db::ResultsDb& db, std::int64_t run_id);
-
-// Runs selected by `filter` (scenario, since), grouped by scenario.
-std::string render_trend_report(rig::db::ResultsDb& db, const rig::db::RunFilter& filter);
-
-// Seconds between two UTC ISO-8601 stamps as stored by the database; NaN when either is unreadable.
-double seconds_between(const std::string& start_iso, const std::string& end_iso);
+std::string render_run_report(const rig::db::RunView& run, const ReportOptions& options = {});
+std::string render_trend_report(const rig::db::TrendView& trend, const ReportOptions& options = {});
 
 }  // namespace rig::reports

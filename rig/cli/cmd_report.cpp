@@ -15,6 +15,7 @@
 #include "reports/report.hpp"
 #include "rig/cli/command.hpp"
 #include "rig/db/results_db.hpp"
+#include "rig/db/run_view.hpp"
 #include "rig/support/errors.hpp"
 
 namespace {
@@ -27,8 +28,11 @@ struct ReportOpts {
   bool trend = false;
   std::string scenario;
   std::string since;
+  std::string paper = "a4";
 };
 
+// Every output of the command is written through here (one place to switch to a temp-file-and-
+// rename writer that refuses the database's own paths).
 void write_file(const std::string& path, const std::string& text) {
   std::ofstream f(path, std::ios::binary | std::ios::trunc);
   if (!f) throw rig::InputError("--out", std::nullopt, path, "cannot open for writing");
@@ -48,6 +52,11 @@ const bool registered = rig::cli::register_command(
        sub.add_flag("--trend", o->trend, "trend of every criterion over the runs instead of one run");
        sub.add_option("--scenario", o->scenario, "--trend: only runs of this scenario (exact name)");
        sub.add_option("--since", o->since, "--trend: only runs started at or after this UTC date (YYYY-MM-DD[THH:MM[:SS]])");
+       sub.add_option("--paper", o->paper, "page size of the print layout and the PDF: a4 or letter")
+           ->check(CLI::IsMember({"a4", "letter"}))
+           ->capture_default_str();
+       sub.footer("Exit codes: 0 written; 2 bad input, no such run or database, a PDF that could not be made; 3 written, "
+                  "but the run's stored data is damaged (a stream fails its CRC-32 or is missing): the report says so.");
        return [o] {
          if (o->trend && !o->run.empty())
            throw rig::InputError("RUN", std::nullopt, o->run, "give either a run id or --trend, not both");
@@ -75,16 +84,21 @@ const bool registered = rig::cli::register_command(
          oo.create = false;
          oo.recover = false;  // a report reads; it does not change run states
          auto db = rig::db::ResultsDb::open(o->db, oo);
+         rig::reports::ReportOptions ro;
+         ro.paper = o->paper == "letter" ? rig::reports::Paper::letter : rig::reports::Paper::a4;
          std::string html;
+         std::vector<std::string> damage;
          if (o->trend) {
-           html = rig::reports::render_trend_report(db, filter);
+           html = rig::reports::render_trend_report(rig::db::build_trend_view(db, filter), ro);
          } else {
            if (latest) {
              for (const auto& r : db.list_runs()) run_id = std::max(run_id, r.id);
              if (run_id == 0) throw rig::InputError(o->db, "the database holds no run");
            }
            if (!db.get_run(run_id)) throw rig::InputError(o->db, std::nullopt, fmt::format("run {}", run_id), "no such run");
-           html = rig::reports::render_run_report(db, run_id);
+           const rig::db::RunView view = rig::db::build_run_view(db, run_id);
+           damage = view.integrity_problems;
+           html = rig::reports::render_run_report(view, ro);
          }
          write_file(o->out, html);
          fmt::print("wrote {}\n", o->out);
@@ -95,6 +109,12 @@ const bool registered = rig::cli::register_command(
              throw rig::InputError("--pdf", std::nullopt, o->pdf, e.what());
            }
            fmt::print("wrote {}\n", o->pdf);
+         }
+         if (!damage.empty()) {
+           for (const auto& d : damage) fmt::print(stderr, "rig: error: run {}: {}\n", run_id, d);
+           fmt::print(stderr, "rig: error: run {}: the report is written but incomplete: it says so on its first page\n",
+                      run_id);
+           return rig::kExitDamaged;
          }
          return rig::kExitOk;
        };

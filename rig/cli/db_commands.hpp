@@ -35,7 +35,7 @@ inline rig::db::RunRecord require_run(rig::db::ResultsDb& db, std::int64_t id) {
 
 inline std::string board_text(const rig::db::RunRecord& r) {
   if (!r.board) return "-";
-  return fmt::format("0x{:X} fw {} {}", r.board->board_id, rig::db::fw_version_string(r.board->fw_version),
+  return fmt::format("{} fw {} {}", rig::db::board_id_string(r.board->board_id), rig::db::fw_version_string(r.board->fw_version),
                      r.board->float_format);
 }
 

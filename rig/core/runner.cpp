@@ -98,7 +98,8 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& options, const Run
     co.emulator_path = options.emulator_path;
     co.open_transport = env.open_transport;
     BoardLink link = timed(Phase::connect, [&] { return connect_phase(sc, plan, co); });
-    out.board = fmt::format("board {} fw {} {}", link.board.board_id, rig::db::fw_version_string(link.board.fw_version),
+    out.board = fmt::format("board {} fw {} {}", rig::db::board_id_string(link.board.board_id),
+                            rig::db::fw_version_string(link.board.fw_version),
                             float_format_name(link.board.float_format));
     phase = Phase::record;
     for (RunSink* sink : env.sinks) sink->begin(sc, RunStart{co.port, link.board});

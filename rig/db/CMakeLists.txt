@@ -1,5 +1,6 @@
-# rig_db: the SQLite results database (runs, metrics, streams, boards, scenarios) and the run ->
-# JSON conversion shared by `rig runs` and `rig run --json`. See docs/database.md.
+# rig_db: the SQLite results database (runs, metrics, streams, boards, scenarios), the run ->
+# JSON conversion shared by `rig runs` and `rig run --json`, and the plain run view the reports
+# render (run_view). See docs/database.md, docs/reports.md.
 find_package(ZLIB REQUIRED)
 file(GLOB RIG_DB_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(rig_db STATIC ${RIG_DB_SOURCES})
@@ -7,4 +8,4 @@ add_library(rig::db ALIAS rig_db)
 target_include_directories(rig_db PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(rig_db
   PUBLIC rig::support nlohmann_json::nlohmann_json SQLite::SQLite3
-  PRIVATE rig_warnings fmt::fmt ZLIB::ZLIB)
+  PRIVATE rig_warnings fmt::fmt ZLIB::ZLIB tomlplusplus::tomlplusplus)

@@ -15,6 +15,8 @@ std::string fw_version_string(std::uint32_t fw_version) {
   return fmt::format("{}.{}", fw_version >> 16, fw_version & 0xFFFFu);
 }
 
+std::string board_id_string(std::uint32_t board_id) { return fmt::format("0x{:X}", board_id); }
+
 nlohmann::json metric_to_json(const Metric& m) {
   nlohmann::json j;
   j["name"] = m.name;

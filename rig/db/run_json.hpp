@@ -26,6 +26,8 @@ nlohmann::json criterion_to_json(const CriterionRecord& criterion);
 nlohmann::json run_to_json(const RunRecord& run, std::span<const Metric> metrics,
                            std::span<const CriterionRecord> criteria);
 std::string fw_version_string(std::uint32_t fw_version);  // "major.minor"
+// The one form of a board id in every output (console, `rig runs`, reports): "0x33".
+std::string board_id_string(std::uint32_t board_id);
 
 // "k/n" of a run's criteria ("-" for none): the figure `rig runs` and the reports show.
 struct CriteriaCount {

@@ -16,6 +16,8 @@ enum ExitCode : int {
   kExitOk = 0,           // success; for `rig run`: every acceptance criterion passed
   kExitAcceptance = 1,   // `rig run`: at least one acceptance criterion failed
   kExitError = 2,        // bad input or usage, link failure, I/O error
+  kExitDamaged = 3,      // `rig report`: the run's stored data is damaged (a stream fails its CRC-32 or is
+                         // missing); the report is written and says so on its first page
 };
 
 // Bad input: names the source (file or option), and where known the line and field.

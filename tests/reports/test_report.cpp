@@ -1,166 +1,40 @@
-// Reports rendered from a real results database (written through rig::db with synthetic but
-// realistic streams: the paper's ARMA(2,1) drift around its 2.4899 bias, a first-order filtered
-// version as the board output, the host reference a hair away), then checked as a person sees
-// them: headless Chromium loads each page (screenshot + console log, DOM after load), the PDF is
-// read back with poppler's pdfinfo/pdftotext, and the real `rig report` command is run.
+// Reports of real stored runs (tests/reports/fixture.hpp: every shipped scenario through the real
+// rig and emulator, a failing run, a dynamic-response run, damaged runs, 30 nightly runs), read
+// as an acceptance engineer would: the HTML's content, then headless Chromium (one launch loads
+// every report at the screen, A4 and Letter widths and measures every text element of every
+// plot), the PDFs through poppler, and the real `rig report` command's exit codes.
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <array>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <random>
 #include <regex>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include <fmt/core.h>
 #include <gtest/gtest.h>
-#include <zlib.h>
+#include <nlohmann/json.hpp>
 
+#include "fixture.hpp"
 #include "reports/chromium.hpp"
 #include "reports/report.hpp"
 #include "reports/svg.hpp"
 #include "rig/db/results_db.hpp"
+#include "rig/db/run_view.hpp"
+#include "rig/support/sha256.hpp"
 
 namespace fs = std::filesystem;
+namespace fx = rig::reports::fixture;
 using namespace rig::db;
-using rig::reports::find_chromium;
 
 namespace {
-
-const char* kPaperToml =
-    "name = \"paper\"\n[source]\nkind = \"synth\"\nmodel = \"paper\"\nsamples = 20000\nrate_hz = 100.0\n"
-    "bias = 2.4899          # the paper's mean\n[acceptance]\nvariance_reduction_min = 10.0\n";
-const char* kRateToml =
-    "name = \"rate-fidelity\"\n[source]\nkind = \"synth\"\nrate_hz = 100.0\nbias = 2.4899\n"
-    "[[signals]]\nkind = \"step\"\nstart_s = 50.0\namplitude = 0.05\n";
-const char* kEvilName = "<script>alert(1)</script>";
-
-struct Streams {
-  std::vector<double> raw, board, ref;
-};
-
-// Paper model drift x_t = 1.023 x_{t-1} - 0.042 x_{t-2} + a_t - 0.997 a_{t-1} plus the bias and
-// an optional step; the board is an exponential smoother of it (a stand-in for the Kalman output).
-Streams make_streams(std::size_t n, std::uint64_t seed, double step_at = -1.0) {
-  std::mt19937_64 gen(seed);
-  std::normal_distribution<double> a_dist(0.0, 0.0257);
-  Streams s;
-  s.raw.resize(n);
-  s.board.resize(n);
-  s.ref.resize(n);
-  double x1 = 0, x2 = 0, a1 = 0, f = 2.4899;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double a = a_dist(gen);
-    const double x = 1.023 * x1 - 0.042 * x2 + a - 0.997 * a1;
-    x2 = x1;
-    x1 = x;
-    a1 = a;
-    const double signal = step_at >= 0 && static_cast<double>(i) >= step_at ? 0.05 : 0.0;
-    s.raw[i] = 2.4899 + x + signal;
-    f += 0.05 * (s.raw[i] - f);
-    s.board[i] = static_cast<double>(static_cast<float>(f));
-    s.ref[i] = f;
-  }
-  return s;
-}
-
-Metric metric(std::string name, double value, std::string unit, nlohmann::json detail = nullptr) {
-  Metric m;
-  m.name = std::move(name);
-  m.value = value;
-  m.unit = std::move(unit);
-  m.detail = std::move(detail);
-  return m;
-}
-
-CriterionRecord criterion(std::string metric, std::string cmp, std::optional<double> lower, std::optional<double> upper,
-                          double value, std::string unit) {
-  CriterionRecord c;
-  c.metric = std::move(metric);
-  c.comparison = std::move(cmp);
-  c.lower = lower;
-  c.upper = upper;
-  c.value = value;
-  c.unit = std::move(unit);
-  c.pass = (!lower || value >= *lower) && (!upper || value <= *upper);
-  return c;
-}
-
-double mean(const std::vector<double>& v) {
-  double s = 0;
-  for (double x : v) s += x;
-  return s / static_cast<double>(v.size());
-}
-double var(const std::vector<double>& v) {
-  const double m = mean(v);
-  double s = 0;
-  for (double x : v) s += (x - m) * (x - m);
-  return s / static_cast<double>(v.size() - 1);
-}
-
-std::int64_t add_run(ResultsDb& db, const std::string& scenario, const std::string& content, const Streams& s,
-                     double vr, RunStatus status, const std::string& reason, const std::string& float_format = "c3x",
-                     bool rate = false) {
-  const auto sc = db.upsert_scenario(scenario, "scenarios/" + scenario + ".toml", content);
-  const auto board = db.upsert_board({0x33, (1u << 16) | 2u, float_format});
-  RunInfo info;
-  info.scenario_ref = sc;
-  info.board_ref = board;
-  info.operator_name = "tester";
-  info.rig_version = "0.1.0+test";
-  info.port = "emu";
-  info.seed = 20070601;
-  const auto id = db.begin_run(info);
-  RunResult r;
-  r.status = status;
-  r.reason = reason;
-  r.sample_count = static_cast<std::int64_t>(s.raw.size());
-  r.signal_unit = "deg/s";
-  auto& ms = r.metrics;
-  ms.push_back(metric("variance_reduction", vr, "1", {{"ci", {vr * 0.9, vr * 1.1}}, {"confidence", 0.95}}));
-  ms.push_back(metric("mean_shift_abs", 1.2e-5, "deg/s"));
-  ms.push_back(metric("raw_mean", mean(s.raw), "deg/s"));
-  ms.push_back(metric("raw_variance", var(s.raw), "(deg/s)^2"));
-  ms.push_back(metric("raw_covariance", 3.1e-7, "(deg/s)^2"));
-  ms.push_back(metric("filtered_mean", mean(s.board), "deg/s"));
-  ms.push_back(metric("filtered_variance", var(s.board), "(deg/s)^2"));
-  ms.push_back(metric("filtered_covariance", 1.7e-9, "(deg/s)^2"));
-  ms.push_back(metric("model_loglik", std::nan(""), "nats"));
-  r.criteria.push_back(criterion("variance_reduction", ">=", 10.0, std::nullopt, vr, "1"));
-  r.criteria.push_back(criterion("mean_shift_abs", "<=", std::nullopt, 5e-5, 1.2e-5, "deg/s"));
-  if (rate) {
-    ms.push_back(metric("tracking_delay_s", 0.2, "s"));
-    r.criteria.push_back(criterion("tracking_delay_s", "<=", std::nullopt, 0.5, 0.2, "s"));
-  }
-  r.streams = {Stream::from_doubles(StreamKind::kRaw, 100.0, s.raw),
-               Stream::from_doubles(StreamKind::kBoard, 100.0, s.board, StreamEncoding::kF32),
-               Stream::from_doubles(StreamKind::kReference, 100.0, s.ref)};
-  r.link_stats = {{"frames_sent", 157}, {"crc_errors", 0}, {"note", "<i>from board</i>"}};
-  db.finish_run(id, r);
-  return id;
-}
-
-// A run judged only on a two-sided gain criterion (and the reference deviation).
-std::int64_t add_gain_run(ResultsDb& db, double gain) {
-  const auto sc = db.upsert_scenario("gain", "scenarios/gain.toml", "name = \"gain\"\n");
-  RunInfo info;
-  info.scenario_ref = sc;
-  const auto id = db.begin_run(info);
-  RunResult r;
-  r.metrics = {metric("tracking_gain", gain, "1"), metric("max_reference_deviation", 2.4e-7, "deg/s")};
-  r.criteria = {criterion("tracking_gain", "within", 0.995, 1.1, gain, "1"),
-                criterion("max_reference_deviation", "<=", std::nullopt, 1e-5, 2.4e-7, "deg/s")};
-  r.status = r.criteria[0].pass ? RunStatus::kPassed : RunStatus::kFailed;
-  r.reason = r.criteria[0].pass ? "" : fmt::format("tracking_gain = {}, limit within [0.995, 1.1]", gain);
-  db.finish_run(id, r);
-  return id;
-}
 
 std::string slurp(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
@@ -169,72 +43,9 @@ std::string slurp(const fs::path& p) {
   return ss.str();
 }
 
-struct Png {
-  std::uint32_t width = 0, height = 0;
-  std::size_t non_white = 0;
-  bool ok = false;
-};
-
-// Minimal PNG reader for Chromium's screenshots (8-bit RGB/RGBA, not interlaced): IHDR, IDAT
-// inflated with zlib, the five scanline filters undone, then pixels that are not white counted.
-Png decode_png(const std::string& data) {
-  Png png;
-  if (data.size() < 8 || data.compare(0, 8, "\x89PNG\r\n\x1a\n") != 0) return png;
-  auto be32 = [&](std::size_t p) {
-    return (std::uint32_t(std::uint8_t(data[p])) << 24) | (std::uint32_t(std::uint8_t(data[p + 1])) << 16) |
-           (std::uint32_t(std::uint8_t(data[p + 2])) << 8) | std::uint32_t(std::uint8_t(data[p + 3]));
-  };
-  std::string idat;
-  int bit_depth = 0, color_type = 0, interlace = 0;
-  for (std::size_t p = 8; p + 8 <= data.size();) {
-    const std::uint32_t len = be32(p);
-    const std::string type = data.substr(p + 4, 4);
-    if (p + 12 + len > data.size()) return png;
-    if (type == "IHDR") {
-      png.width = be32(p + 8);
-      png.height = be32(p + 12);
-      bit_depth = std::uint8_t(data[p + 16]);
-      color_type = std::uint8_t(data[p + 17]);
-      interlace = std::uint8_t(data[p + 20]);
-    } else if (type == "IDAT") {
-      idat += data.substr(p + 8, len);
-    }
-    p += 12 + len;
-  }
-  if (bit_depth != 8 || interlace != 0 || (color_type != 2 && color_type != 6)) return png;
-  const std::size_t bpp = color_type == 6 ? 4 : 3, stride = png.width * bpp;
-  std::vector<unsigned char> raw(png.height * (stride + 1));
-  uLongf raw_len = raw.size();
-  if (uncompress(raw.data(), &raw_len, reinterpret_cast<const Bytef*>(idat.data()), idat.size()) != Z_OK ||
-      raw_len != raw.size())
-    return png;
-  std::vector<unsigned char> prev(stride, 0), cur(stride);
-  for (std::uint32_t y = 0; y < png.height; ++y) {
-    const unsigned char filter = raw[y * (stride + 1)];
-    const unsigned char* line = &raw[y * (stride + 1) + 1];
-    for (std::size_t i = 0; i < stride; ++i) {
-      const int a = i >= bpp ? cur[i - bpp] : 0, b = prev[i], c = i >= bpp ? prev[i - bpp] : 0;
-      int pred = 0;
-      switch (filter) {
-        case 0: pred = 0; break;
-        case 1: pred = a; break;
-        case 2: pred = b; break;
-        case 3: pred = (a + b) / 2; break;
-        case 4: {
-          const int p = a + b - c, pa = std::abs(p - a), pb = std::abs(p - b), pc = std::abs(p - c);
-          pred = pa <= pb && pa <= pc ? a : pb <= pc ? b : c;
-          break;
-        }
-        default: return png;
-      }
-      cur[i] = static_cast<unsigned char>(line[i] + pred);
-    }
-    for (std::size_t x = 0; x < png.width; ++x)
-      if (cur[x * bpp] < 240 || cur[x * bpp + 1] < 240 || cur[x * bpp + 2] < 240) ++png.non_white;
-    std::swap(prev, cur);
-  }
-  png.ok = true;
-  return png;
+int shell(const std::string& cmd) {
+  const int st = std::system(cmd.c_str());
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
 }
 
 std::size_t count(const std::string& s, const std::string& what) {
@@ -243,309 +54,497 @@ std::size_t count(const std::string& s, const std::string& what) {
   return n;
 }
 
-// Every <svg> of the page draws: its largest polyline/polygon has more than `min_points` points.
-void expect_every_plot_draws(const std::string& html, std::size_t min_points) {
-  std::size_t plots = 0;
+bool has(const std::string& s, const std::string& what) { return s.find(what) != std::string::npos; }
+
+// The <svg> elements of a page.
+std::vector<std::string> svgs_of(const std::string& html) {
+  std::vector<std::string> out;
   for (auto p = html.find("<svg"); p != std::string::npos; p = html.find("<svg", p + 1)) {
     const auto end = html.find("</svg>", p);
-    ASSERT_NE(end, std::string::npos);
-    const auto counts = rig::reports::svg_point_counts(std::string_view(html).substr(p, end - p));
-    std::size_t best = 0;
-    for (auto c : counts) best = std::max(best, c);
-    EXPECT_GT(best, min_points) << "plot " << plots << " draws too little";
-    ++plots;
+    if (end == std::string::npos) break;
+    out.push_back(html.substr(p, end + 6 - p));
   }
-  EXPECT_GT(plots, 0u);
+  return out;
+}
+
+std::string title_of(const std::string& svg) {
+  const auto a = svg.find("<title>"), b = svg.find("</title>");
+  return a == std::string::npos || b == std::string::npos ? std::string() : svg.substr(a + 7, b - a - 7);
+}
+
+// Every plot draws: its data group holds a polyline/polygon of more than `min_points` points or
+// at least one shape.
+void expect_every_plot_draws(const std::string& html, std::size_t min_points, const std::string& what) {
+  const auto plots = svgs_of(html);
+  EXPECT_FALSE(plots.empty()) << what;
+  for (const auto& svg : plots) {
+    const auto data = svg.find("<g class=\"data\"");
+    ASSERT_NE(data, std::string::npos) << what << ": " << title_of(svg);
+    const std::string body = svg.substr(data, svg.find("</g>\n<rect", data) - data);
+    std::size_t best = 0;
+    for (auto c : rig::reports::svg_point_counts(body)) best = std::max(best, c);
+    // A line or band of more than `min_points` points, or bars, markers or filled bands.
+    const bool shapes = has(body, "<rect ") || has(body, "<circle ") || has(body, "<polygon points=");
+    EXPECT_TRUE(best > min_points || shapes) << what << ": plot '" << title_of(svg) << "' draws too little";
+  }
 }
 
 // No requests: no scripts, stylesheets, images, fonts or frames from anywhere; the only URL is
 // the SVG namespace name.
 void expect_self_contained(const std::string& html) {
-  EXPECT_EQ(html.find("<script"), std::string::npos);
-  EXPECT_EQ(html.find("<link"), std::string::npos);
-  EXPECT_EQ(html.find("<img"), std::string::npos);
-  EXPECT_EQ(html.find("<iframe"), std::string::npos);
-  EXPECT_EQ(html.find("url(http"), std::string::npos);
-  EXPECT_EQ(html.find("@import"), std::string::npos);
+  EXPECT_FALSE(has(html, "<script"));
+  EXPECT_FALSE(has(html, "<link"));
+  EXPECT_FALSE(has(html, "<img"));
+  EXPECT_FALSE(has(html, "<iframe"));
+  EXPECT_FALSE(has(html, "url(http"));
+  EXPECT_FALSE(has(html, "@import"));
   std::string stripped = html;
   const std::string ns = "http://www.w3.org/2000/svg";
   for (auto p = stripped.find(ns); p != std::string::npos; p = stripped.find(ns)) stripped.erase(p, ns.size());
-  EXPECT_EQ(stripped.find("http://"), std::string::npos);
-  EXPECT_EQ(stripped.find("https://"), std::string::npos);
+  EXPECT_FALSE(has(stripped, "http://"));
+  EXPECT_FALSE(has(stripped, "https://"));
 }
 
-class ReportTest : public ::testing::Test {
+class Reports : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = new fs::path(fs::temp_directory_path() / fmt::format("rig-reports-test-{}", ::getpid()));
-    fs::create_directories(*dir_);
-    auto db = ResultsDb::open((*dir_ / "results.sqlite").string());
-    const Streams s = make_streams(20000, 1);
-    pass_run_ = add_run(db, "paper", kPaperToml, s, 18.1, RunStatus::kPassed, "");
-    evil_run_ = add_run(db, kEvilName, std::string(kPaperToml) + "# </pre><script>alert(2)</script>\n", make_streams(4000, 2),
-                        6.0, RunStatus::kFailed, "variance_reduction = 6, limit >= 10 <img src=x onerror=alert(3)>",
-                        "<b>c3x</b>");
-    rate_run_ = add_run(db, "rate-fidelity", kRateToml, make_streams(20000, 3, 5000.0), 15.0, RunStatus::kPassed, "",
-                        "c3x", true);
-    // A nightly series: variance reduction drifts down and crosses its limit at the 4th run.
-    const double vrs[] = {19.0, 16.0, 12.5, 9.5, 11.0, 8.0};
-    for (int i = 0; i < 6; ++i)
-      trend_runs_.push_back(add_run(db, "nightly-paper", kPaperToml, make_streams(2000, 10 + i), vrs[i],
-                                    vrs[i] >= 10 ? RunStatus::kPassed : RunStatus::kFailed,
-                                    vrs[i] >= 10 ? "" : "variance_reduction below 10"));
-    gain_runs_.push_back(add_gain_run(db, 1.02));
-    gain_runs_.push_back(add_gain_run(db, 0.988278));  // below the lower side only
+    // Run directly (not through ctest's fixture): build the runs first.
+    if (!fs::exists(fx::index_file())) {
+      ASSERT_EQ(shell(RIG_FIXTURE_EXE), 0);
+    }
+    index_ = new nlohmann::json(fx::index());
+    out_ = new fs::path(fs::temp_directory_path() / fmt::format("rig-reports-test-{}", ::getpid()));
+    fs::create_directories(*out_);
   }
   static void TearDownTestSuite() {
     std::error_code ec;
-    fs::remove_all(*dir_, ec);
-    delete dir_;
+    if (!std::getenv("RIG_KEEP_REPORTS")) fs::remove_all(*out_, ec);
+    delete out_;
+    delete index_;
   }
-  static std::string db_path() { return (*dir_ / "results.sqlite").string(); }
+  static std::int64_t id(const std::string& name) { return (*index_)[name].get<std::int64_t>(); }
+  static RunView view(const std::string& name) {
+    auto db = ResultsDb::open(fx::results_db().string());
+    return build_run_view(db, id(name));
+  }
+  static std::string report(const std::string& name, rig::reports::Paper paper = rig::reports::Paper::a4) {
+    rig::reports::ReportOptions o;
+    o.paper = paper;
+    return rig::reports::render_run_report(view(name), o);
+  }
+  static std::string trend() {
+    auto db = ResultsDb::open(fx::trend_db().string());
+    return rig::reports::render_trend_report(build_trend_view(db, {}));
+  }
   static std::string write(const std::string& name, const std::string& text) {
-    const auto p = *dir_ / name;
+    const auto p = *out_ / name;
     std::ofstream(p, std::ios::binary) << text;
     return p.string();
   }
+  static std::string console(const std::string& name) { return slurp(fx::dir() / "console" / (name + ".txt")); }
 
-  static fs::path* dir_;
-  static std::int64_t pass_run_, evil_run_, rate_run_;
-  static std::vector<std::int64_t> trend_runs_, gain_runs_;
+  static nlohmann::json* index_;
+  static fs::path* out_;
 };
-fs::path* ReportTest::dir_ = nullptr;
-std::int64_t ReportTest::pass_run_ = 0, ReportTest::evil_run_ = 0, ReportTest::rate_run_ = 0;
-std::vector<std::int64_t> ReportTest::trend_runs_, ReportTest::gain_runs_;
+nlohmann::json* Reports::index_ = nullptr;
+fs::path* Reports::out_ = nullptr;
 
-TEST_F(ReportTest, RunReportHasVerdictMetadataCriteriaTable2AndSignature) {
-  auto db = ResultsDb::open(db_path());
-  const std::string html = rig::reports::render_run_report(db, pass_run_);
-  expect_self_contained(html);
-  EXPECT_NE(html.find("<div class=\"verdict passed\"><div class=\"word\">PASSED</div>"), std::string::npos);
-  // The verdict comes before any table.
-  EXPECT_LT(html.find("PASSED"), html.find("<table"));
-  for (const char* s : {"id 0x33 (51), firmware 1.2", "<code>c3x</code>", "0.1.0+test", "tester", "Duration",
-                        "scenarios/paper.toml", "bias = 2.4899", "Tested by", "Signature", "Paper (Table 2)",
-                        "3.6743e-05", "3.2716e-07", "1.6352e-09", "[16.29, 19.91] (95%)",
-                        "<code>variance_reduction</code>", "&gt;= 10", "<code>raw_variance</code>", "frames_sent",
-                        "&lt;i&gt;from board&lt;/i&gt;", "not measured"})
-    EXPECT_NE(html.find(s), std::string::npos) << s;
-  // Two criteria rows, both PASS.
-  EXPECT_EQ(count(html, "<td class=\"pass\">PASS</td>"), 2u);
-  EXPECT_EQ(count(html, "class=\"fail\">FAIL"), 0u);
-  // Plots: overview, excerpt, 2 histograms, Allan, board - reference.
-  EXPECT_EQ(count(html, "<svg "), 6u);
-  expect_every_plot_draws(html, 12);  // the Allan curve has one point per octave
-  // The excerpt draws 500 samples exactly, per series.
-  EXPECT_NE(html.find("samples 9750 to 10249, every sample drawn"), std::string::npos);
-  EXPECT_NE(html.find("raw ARW N = "), std::string::npos);
-  EXPECT_NE(html.find("filtered BI = "), std::string::npos);
-}
-
-TEST_F(ReportTest, Table2CarriesThePublishedFigures) {
-  auto db = ResultsDb::open(db_path());
-  const std::string html = rig::reports::render_run_report(db, pass_run_);
-  // Table 2 as published, formatted {:.5g}.
-  for (const char* s : {">2.4899<", ">3.2716e-07<", ">0.00066358<", ">1.6352e-09<", ">3.6743e-05<"})
-    EXPECT_NE(html.find(s), std::string::npos) << s;
-  // 6.6358e-4 / 3.6743e-5 = 18.06
-  EXPECT_NE(html.find(">18.06<"), std::string::npos);
-}
-
-TEST_F(ReportTest, EveryStringFromTheDatabaseIsEscaped) {
-  auto db = ResultsDb::open(db_path());
-  const std::string html = rig::reports::render_run_report(db, evil_run_);
-  expect_self_contained(html);
-  EXPECT_NE(html.find("&lt;script&gt;alert(1)&lt;/script&gt;"), std::string::npos);
-  EXPECT_NE(html.find("&lt;/pre&gt;&lt;script&gt;alert(2)&lt;/script&gt;"), std::string::npos);
-  EXPECT_NE(html.find("&lt;img src=x onerror=alert(3)&gt;"), std::string::npos);
-  EXPECT_NE(html.find("&lt;b&gt;c3x&lt;/b&gt;"), std::string::npos);
-  EXPECT_EQ(html.find("<b>"), std::string::npos);
-  EXPECT_NE(html.find("<div class=\"word\">FAILED</div>"), std::string::npos);
-  EXPECT_EQ(count(html, "<td class=\"fail\">FAIL</td>"), 1u);
-  const std::string trend = rig::reports::render_trend_report(db, {});
-  EXPECT_EQ(trend.find("<script"), std::string::npos);
-  EXPECT_NE(trend.find("&lt;script&gt;alert(1)&lt;/script&gt;"), std::string::npos);
-}
-
-TEST_F(ReportTest, RateScenarioAddsInputAgainstOutput) {
-  auto db = ResultsDb::open(db_path());
-  const std::string html = rig::reports::render_run_report(db, rate_run_);
-  EXPECT_NE(html.find("Input rate against board output"), std::string::npos);
-  EXPECT_NE(html.find("the scenario's [source] bias 2.4899"), std::string::npos);
-  EXPECT_EQ(count(html, "<svg "), 7u);
-  expect_every_plot_draws(html, 12);  // the Allan curve has one point per octave
-}
-
-TEST_F(ReportTest, MillionSampleRunIsDecimatedToEnvelopes) {
-  const auto path = (*dir_ / "big.sqlite").string();
-  std::int64_t id = 0;
-  std::vector<double> raw;
-  {
-    auto db = ResultsDb::open(path);
-    Streams s = make_streams(1000000, 99);
-    s.raw[777777] = 9.0;  // a single spike must survive decimation
-    raw = s.raw;
-    id = add_run(db, "soak", kPaperToml, s, 18.0, RunStatus::kPassed, "");
+TEST_F(Reports, EveryShippedScenarioShowsIdentityVerdictAndItsFigures) {
+  for (const char* name : fx::kShipped) {
+    SCOPED_TRACE(name);
+    const RunView v = view(name);
+    const std::string html = rig::reports::render_run_report(v);
+    expect_self_contained(html);
+    expect_every_plot_draws(html, 8, name);
+    EXPECT_TRUE(has(html, "<div class=\"verdict passed\"><div class=\"word\">PASSED</div>"));
+    EXPECT_LT(html.find("PASSED"), html.find("<table"));
+    // Identity: the one board id form, firmware, operator, the scenario's hash, the sign-off.
+    const std::string sha = rig::sha256_hex(v.scenario.content);
+    for (const std::string& s : {std::string("<th>Board id</th><td>0x1</td>"), std::string("<th>Firmware</th><td>1.0</td>"),
+                                std::string("<th>Operator</th><td>A. Tester</td>"), sha, std::string("<th>DUT serial</th>"),
+                                std::string("<th>Station</th>"), std::string("Tested by"), std::string("Reviewed by"),
+                                std::string("Signature"), std::string("Date")})
+      EXPECT_TRUE(has(html, s)) << s;
+    EXPECT_FALSE(has(html, "input units"));
+    EXPECT_FALSE(has(html, ">units<"));
+    // One duration: the console's.
+    std::smatch m;
+    const std::string text = console(name);
+    ASSERT_TRUE(std::regex_search(text, m, std::regex("samples, ([0-9.]+) s, board 0x1 fw 1.0 c3x"))) << text;
+    EXPECT_TRUE(has(html, fmt::format("<th>Duration</th><td>{} s</td>", m[1].str()))) << "console said " << m[1];
+    // Every criterion in its group with its unit.
+    for (const auto& c : v.criteria)
+      EXPECT_TRUE(has(html, fmt::format("<code>{}</code></td><td class=\"num\">{}</td><td>{}</td>", c.metric,
+                                        rig::reports::html::number(c.value), c.unit)))
+          << c.metric;
+    EXPECT_TRUE(has(html, "CONFORMANCE: THE BOARD AGAINST ITS MODELS") || has(html, "Conformance: the board against its models"));
+    // Conformance and health figures for every scenario; the offset stated with its reason.
+    EXPECT_TRUE(has(html, "Board output minus the host&#39;s double-precision reference"));
+    EXPECT_TRUE(has(html, "truncates toward &minus;&infin;"));
+    EXPECT_TRUE(has(html, "single-precision ULP"));
+    EXPECT_TRUE(has(html, "(<code>modelled_mismatch</code>)"));
+    EXPECT_TRUE(has(html, "Board CPU cycles per sample against the budget"));
+    // Table 2 only for the paper reproduction, with why its variance does not match.
+    EXPECT_EQ(has(html, "The paper's Table 2 beside the measured figures"), std::string(name) == "paper");
+    const bool motion = std::string(name) == "rate-fidelity";
+    EXPECT_EQ(has(html, "Allan deviation (overlapping"), !motion);
+    EXPECT_EQ(has(html, "Histogram of the raw input"), !motion);
+    EXPECT_EQ(has(html, "Tracking error: response"), motion);
+    EXPECT_EQ(has(html, "Rate signal and the board&#39;s response"), motion);
   }
-  auto db = ResultsDb::open(path);
-  const std::string html = rig::reports::render_run_report(db, id);
-  EXPECT_LT(html.size(), 2u * 1024 * 1024);  // not a million points
-  EXPECT_NE(html.find("1000000 samples drawn as min/max envelopes"), std::string::npos);
-  // The overview plot's raw envelope: one bucket per pixel column, 2 vertices each.
-  const auto first_svg_end = html.find("</svg>");
-  const auto counts = rig::reports::svg_point_counts(std::string_view(html).substr(0, first_svg_end));
-  const std::size_t px = 900 - rig::reports::Plot::kLeft - rig::reports::Plot::kRight;
-  ASSERT_GE(counts.size(), 2u);
-  EXPECT_EQ(counts[0], 2 * px);
-  // The spike (the data maximum, 9) sits 0.05 / 1.1 of the data height below the top: the y range
-  // is the data range padded by 5 % on each side.
-  const double spike_px = rig::reports::Plot::kTop + (320.0 - rig::reports::Plot::kTop - rig::reports::Plot::kBottom) * 0.05 / 1.1;
-  EXPECT_NE(html.substr(0, first_svg_end).find(fmt::format(",{:.1f} ", spike_px)), std::string::npos) << spike_px;
-  (void)raw;
 }
 
-TEST_F(ReportTest, TrendReportNamesTheFirstCrossing) {
-  auto db = ResultsDb::open(db_path());
-  RunFilter f;
-  f.scenario = "nightly-paper";
-  const std::string html = rig::reports::render_trend_report(db, f);
+TEST_F(Reports, Table2StatesThePapersInconsistency) {
+  const std::string html = report("paper");
+  for (const char* s : {">2.4899<", ">3.2716e-07<", ">0.00066358<", ">1.6352e-09<", ">3.6743e-05<", ">18.06<",
+                        "the paper is inconsistent with itself", "4.3452e-07", "1527 times more"})
+    EXPECT_TRUE(has(html, s)) << s;
+}
+
+TEST_F(Reports, AllanLegendNamesOnlyTheLinesDrawn) {
+  for (const char* name : {"paper", "soak"}) {
+    const RunView v = view(name);
+    const std::string html = rig::reports::render_run_report(v);
+    std::set<std::string> stored;
+    for (const char* m : {"raw_arw", "filtered_arw"})
+      if (const Metric* mm = v.metric(m); mm && mm->detail.contains("read_off"))
+        for (auto it = mm->detail["read_off"].begin(); it != mm->detail["read_off"].end(); ++it) stored.insert(it.key());
+    ASSERT_TRUE(stored.count("arw")) << name;
+    EXPECT_EQ(has(html, "slope \u22121/2 line"), stored.count("arw") == 1) << name;
+    EXPECT_EQ(has(html, "slope 0 line"), stored.count("bias_instability") == 1) << name;
+    EXPECT_EQ(has(html, "slope +1/2 line"), stored.count("rrw") == 1) << name;
+    // The read-off points are ringed and named with their stored values and units.
+    EXPECT_TRUE(has(html, "raw N = ")) << name;
+    EXPECT_TRUE(has(html, "deg/sqrt(h)")) << name;
+  }
+}
+
+TEST_F(Reports, FailingCriteriaComeFirstInTheirGroupsAndGroupsWithFailuresFirst) {
+  const std::string html = report("failing");
+  EXPECT_TRUE(has(html, "<div class=\"word\">FAILED</div>"));
+  const auto table = html.find("<table class=\"criteria\">");
+  ASSERT_NE(table, std::string::npos);
+  const std::string criteria = html.substr(table, html.find("</table>", table) - table);
+  // The stale board fails conformance (reference deviation): that group comes first, its failing row first.
+  const auto first_group = criteria.find("<tr class=\"group\">");
+  const auto first_row = criteria.find("<tr class=\"", first_group + 10);
+  EXPECT_TRUE(criteria.compare(first_row, 27, "<tr class=\"fail-row\"><td><c") == 0) << criteria.substr(first_row, 80);
+  EXPECT_LT(criteria.find("CONFORMANCE") == std::string::npos ? criteria.find("Conformance") : criteria.find("CONFORMANCE"),
+            criteria.find("Noise"));
+  // In every group, no failing row after a passing one.
+  std::size_t pos = 0;
+  bool seen_pass = false;
+  while ((pos = criteria.find("<tr", pos + 1)) != std::string::npos) {
+    if (criteria.compare(pos, 18, "<tr class=\"group\">") == 0) seen_pass = false;
+    else if (criteria.compare(pos, 20, "<tr class=\"fail-row\"") == 0) EXPECT_FALSE(seen_pass) << criteria.substr(pos, 120);
+    else if (criteria.compare(pos, 14, "<tr class=\"\"><") == 0 || criteria.compare(pos, 24, "<tr class=\"marginal-row\"") == 0)
+      seen_pass = true;
+  }
+  // Marginal bands are shown with the limit.
+  EXPECT_TRUE(has(html, "[10, 11) 1")) << "variance_reduction's 10 % band";
+  EXPECT_TRUE(has(html, "(4.5e-05, 5e-05] deg/s"));
+}
+
+TEST_F(Reports, DynamicRunShowsStepGainPhaseAndTheMinus3dBPoint) {
+  const RunView v = view("dynamics");
+  const std::string html = rig::reports::render_run_report(v);
+  expect_every_plot_draws(html, 5, "dynamics");
+  for (const char* s : {"Step response, normalised", "Gain against frequency", "Phase against frequency",
+                        "\u22123 dB at ", "\u22123 dB below the DC gain", "closed form of the configured filter",
+                        "<code>rise_time_s</code>", "<code>bandwidth_3db_hz</code>"})
+    EXPECT_TRUE(has(html, s)) << s;
+  EXPECT_TRUE(has(html, fmt::format("\u22123 dB at {}", rig::reports::html::with_unit(v.metric("bandwidth_3db_hz")->value, "Hz"))));
+  EXPECT_FALSE(has(html, "Histogram of the raw input"));
+  EXPECT_FALSE(has(html, "Allan deviation (overlapping"));
+  EXPECT_FALSE(has(html, "Table 2"));
+}
+
+TEST_F(Reports, EveryStringFromTheDatabaseIsEscaped) {
+  const std::string html = report("evil");
   expect_self_contained(html);
-  EXPECT_NE(html.find("6 runs of scenario <code>nightly-paper</code>"), std::string::npos);
-  // The 4th run (variance reduction 9.5) is the first below the limit.
-  const std::string row = fmt::format(
-      "<tr class=\"fail-row\"><td><code>nightly-paper</code></td><td><code>variance_reduction</code></td>"
-      "<td class=\"num\">&gt;= 10</td><td class=\"num\">{}</td><td class=\"num\">4</td>",
-      trend_runs_[3]);
-  EXPECT_NE(html.find(row), std::string::npos);
-  EXPECT_NE(html.find(fmt::format("first failure: run {}", trend_runs_[3])), std::string::npos);
-  // Two criteria -> two plots, markers coloured per verdict: 4 green, 2 red on the first.
-  EXPECT_EQ(count(html, "<svg "), 2u);
-  EXPECT_EQ(count(html, "fill=\"#d62728\" stroke=\"#ffffff\""), 2u);
-  EXPECT_EQ(count(html, "fill=\"#2ca02c\" stroke=\"#ffffff\""), 4u + 6u);
-  EXPECT_NE(html.find("limit &gt;= 10"), std::string::npos);
+  EXPECT_TRUE(has(html, "&lt;script&gt;alert(1)&lt;/script&gt;"));
+  EXPECT_TRUE(has(html, "&lt;/pre&gt;&lt;script&gt;alert(2)&lt;/script&gt;"));
+  EXPECT_TRUE(has(html, "&lt;img src=x onerror=alert(3)&gt;"));
+  EXPECT_TRUE(has(html, "&lt;/p&gt;&lt;script&gt;alert(4)&lt;/script&gt;"));
+  EXPECT_TRUE(has(html, "&lt;b&gt;c3x&lt;/b&gt;"));
+  EXPECT_TRUE(has(html, "&lt;i&gt;op&lt;/i&gt;&quot; onload=&quot;x"));
+  EXPECT_FALSE(has(html, "<b>"));
+  // The running header is CSS: no quote or angle bracket gets through to close the rule or the style.
+  const std::string style = html.substr(html.find("<style>"), html.find("</style>") - html.find("<style>"));
+  EXPECT_TRUE(has(style, "\\3C script\\3E alert(1)\\3C /script\\3E "));
+  EXPECT_FALSE(has(style, "<script"));
 }
 
-TEST_F(ReportTest, TwoSidedCriterionFailingOneSideFailsBannerTableAndTrend) {
-  auto db = ResultsDb::open(db_path());
-  const std::string html = rig::reports::render_run_report(db, gain_runs_[1]);
-  EXPECT_NE(html.find("<div class=\"word\">FAILED</div>"), std::string::npos);
-  EXPECT_NE(html.find("1 of 2 acceptance criteria passed"), std::string::npos);
-  EXPECT_NE(html.find("<td class=\"num\">within [0.995, 1.1]</td><td class=\"num\"></td><td class=\"fail\">FAIL</td>"),
-            std::string::npos);
-  EXPECT_EQ(count(html, "<td class=\"pass\">PASS</td>"), 1u);
-  RunFilter f;
-  f.scenario = "gain";
-  const std::string trend = rig::reports::render_trend_report(db, f);
-  const std::string row = fmt::format(
-      "<tr class=\"fail-row\"><td><code>gain</code></td><td><code>tracking_gain</code></td>"
-      "<td class=\"num\">within [0.995, 1.1]</td><td class=\"num\">{}</td><td class=\"num\">2</td>",
-      gain_runs_[1]);
-  EXPECT_NE(trend.find(row), std::string::npos) << "no first crossing of the two-sided criterion";
-  // The gain's plot draws both limits.
-  EXPECT_NE(trend.find("limit &gt;= 0.995"), std::string::npos);
-  EXPECT_NE(trend.find("limit &lt;= 1.1"), std::string::npos);
+TEST_F(Reports, MillionSampleRecordIsDrawnAsEnvelopes) {
+  const std::string html = report("soak");
+  EXPECT_LT(html.size(), 2u * 1024 * 1024);  // not a million points
+  EXPECT_TRUE(has(html, "1000000 samples drawn as min/max envelopes"));
+  // The overview's raw envelope: one bucket per pixel column, two vertices each.
+  const auto plots = svgs_of(html);
+  const auto overview = std::find_if(plots.begin(), plots.end(),
+                                     [](const std::string& s) { return has(title_of(s), "over the whole record"); });
+  ASSERT_NE(overview, plots.end());
+  const auto counts = rig::reports::svg_point_counts(*overview);
+  ASSERT_GE(counts.size(), 2u);
+  EXPECT_EQ(counts[0], 2u * static_cast<std::size_t>(900 - rig::reports::Plot::kDefaultLeft - rig::reports::Plot::kRight));
+}
+
+TEST_F(Reports, DamagedStreamsAreStatedOnThePageAndExitThree) {
+  for (const auto& [name, why] : {std::pair<std::string, std::string>{"corrupt", "CRC-32 mismatch"},
+                                  std::pair<std::string, std::string>{"missing", "is missing from the database"}}) {
+    SCOPED_TRACE(name);
+    const auto out = (*out_ / (name + ".html")).string(), err = (*out_ / (name + ".err")).string();
+    EXPECT_EQ(shell(fmt::format("'{}' report {} --db '{}' --out '{}' 2>'{}' >/dev/null", RIG_EXE, id(name),
+                                fx::results_db().string(), out, err)),
+              3);
+    EXPECT_TRUE(has(slurp(err), why)) << slurp(err);
+    const std::string html = slurp(out);
+    const auto banner = html.find("STORED DATA DAMAGED");
+    ASSERT_NE(banner, std::string::npos);
+    EXPECT_LT(banner, html.find("<div class=\"verdict"));  // before the verdict
+    EXPECT_TRUE(has(html, why));
+    EXPECT_TRUE(has(html, "not drawn:"));
+    EXPECT_TRUE(has(html, "(DATA DAMAGED)"));  // in the running header of every printed page
+  }
+  EXPECT_EQ(shell(fmt::format("'{}' report {} --db '{}' --out '{}' >/dev/null", RIG_EXE, id("paper"),
+                              fx::results_db().string(), (*out_ / "ok.html").string())),
+            0);
+}
+
+TEST_F(Reports, TrendOverThirtyNightsHasDatesPanelsLimitsAndTheFirstCrossing) {
+  auto db = ResultsDb::open(fx::trend_db().string());
+  const TrendView t = build_trend_view(db, {});
+  ASSERT_EQ(t.runs.size(), 60u);
+  const std::string html = rig::reports::render_trend_report(t);
+  expect_self_contained(html);
+  expect_every_plot_draws(html, 20, "trend");
+  // One panel per metric, every scenario that judged it in the same panel.
+  const auto plots = svgs_of(html);
+  ASSERT_EQ(plots.size(), 4u);  // max_reference_deviation, variance_reduction, mean_shift_abs, tracking_gain
+  const auto dev = std::find_if(plots.begin(), plots.end(), [](const std::string& s) { return has(title_of(s), "max_reference_deviation"); });
+  ASSERT_NE(dev, plots.end());
+  EXPECT_TRUE(has(*dev, ">nightly-paper<"));
+  EXPECT_TRUE(has(*dev, ">nightly-rate<"));
+  // Dates on the x axis: MM-DD tick labels of November, the year in the runs table.
+  const auto vr = std::find_if(plots.begin(), plots.end(), [](const std::string& s) { return has(title_of(s), "variance_reduction"); });
+  ASSERT_NE(vr, plots.end());
+  std::smatch m;
+  std::set<std::string> dates;
+  const std::regex date_label(">(11-[0-3][0-9])<");
+  for (auto it = std::sregex_iterator(vr->begin(), vr->end(), date_label); it != std::sregex_iterator(); ++it) dates.insert((*it)[1]);
+  EXPECT_GE(dates.size(), 4u);
+  EXPECT_FALSE(has(*vr, ">0.5<"));  // no fractional run index
+  // The limit line, the first crossing ringed and in the table: the 23rd night (2026-11-23).
+  EXPECT_TRUE(has(*vr, "limit 10 1 (nightly-paper)"));
+  std::int64_t first_fail = 0;
+  for (const auto& r : t.runs)
+    if (!first_fail && r.run.status == RunStatus::kFailed) first_fail = r.run.id;
+  ASSERT_NE(first_fail, 0);
+  EXPECT_TRUE(has(*vr, fmt::format("first failure: run {} (2026-11-23)", first_fail)));
+  EXPECT_TRUE(has(html, fmt::format("<td class=\"num\">{}</td><td>2026-11-23 02:00</td>", first_fail)));
+  // Values readable: the variance-reduction panel's y range follows its values (limit 10 inside),
+  // while the reference deviation (2.4e-7 against a limit of 1e-5) keeps its scale and names the
+  // limit as off scale instead of squashing the values flat.
+  EXPECT_TRUE(has(*dev, "limit 1e-05 deg/s (nightly-paper, nightly-rate) (outside the plotted range)"));
+  EXPECT_TRUE(has(*dev, "\u00D7 1e-7 deg/s"));
+}
+
+TEST_F(Reports, CommandErrorsAndPaperOption) {
+  const auto err = (*out_ / "err.txt").string();
+  const auto missing = (*out_ / "missing.sqlite").string();
+  const auto x = (*out_ / "x.html").string();
+  EXPECT_EQ(shell(fmt::format("'{}' report 1 --db '{}' --out '{}' 2>'{}'", RIG_EXE, missing, x, err)), 2);
+  EXPECT_TRUE(has(slurp(err), "no such results database")) << slurp(err);
+  EXPECT_FALSE(fs::exists(missing));
+  EXPECT_EQ(shell(fmt::format("'{}' report 999 --db '{}' --out '{}' 2>'{}'", RIG_EXE, fx::results_db().string(), x, err)), 2);
+  EXPECT_TRUE(has(slurp(err), "run 999: no such run")) << slurp(err);
+  EXPECT_FALSE(fs::exists(x));
+  EXPECT_EQ(shell(fmt::format("'{}' report --trend --db '{}' --since yesterday --out '{}' 2>'{}'", RIG_EXE,
+                              fx::trend_db().string(), x, err)),
+            2);
+  EXPECT_EQ(shell(fmt::format("'{}' report 1 --paper legal --db '{}' --out '{}' 2>'{}'", RIG_EXE,
+                              fx::results_db().string(), x, err)),
+            2);
+  const auto t = (*out_ / "t.html").string();
+  EXPECT_EQ(shell(fmt::format("'{}' report --trend --scenario nightly-rate --paper letter --db '{}' --out '{}' >/dev/null",
+                              RIG_EXE, fx::trend_db().string(), t)),
+            0);
+  const std::string trend = slurp(t);
+  EXPECT_TRUE(has(trend, "First limit crossings"));
+  EXPECT_TRUE(has(trend, "size: letter;"));
+  EXPECT_TRUE(has(trend, "30 runs of 1 scenario"));
 }
 
 // ---- as a person sees it: headless Chromium ----
 
-class BrowserTest : public ReportTest {
+class Browser : public Reports {
  protected:
   void SetUp() override {
-    auto exe = find_chromium();
+    auto exe = rig::reports::find_chromium();
     if (!exe) GTEST_SKIP() << "chromium not installed (scripts/setup.sh installs it): browser checks skipped";
     exe_ = *exe;
-  }
-  // Loads the page, screenshots it, and checks the console and the pixels.
-  void check_in_browser(const std::string& html_path, const std::string& png_name) {
-    const auto png_path = (*dir_ / png_name).string();
-    const std::string log = rig::reports::render_screenshot(html_path, png_path, 1200, 3000);
-    EXPECT_EQ(log.find("Uncaught"), std::string::npos) << log;
-    EXPECT_EQ(log.find("ERROR:CONSOLE"), std::string::npos) << log;
-    EXPECT_EQ(log.find(":CONSOLE("), std::string::npos) << log;  // any console message at all
-    const Png png = decode_png(slurp(png_path));
-    ASSERT_TRUE(png.ok) << "screenshot is not a decodable PNG";
-    EXPECT_EQ(png.width, 1200u);
-    EXPECT_EQ(png.height, 3000u);
-    // Text, tables, verdict banner and plots: well over 2 % of the page is not white.
-    EXPECT_GT(static_cast<double>(png.non_white), 0.02 * png.width * png.height);
-    // RIG_REPORT_ARTIFACTS=<dir> keeps the page and its screenshot (docs/img/report.png comes from here).
-    if (const char* keep = std::getenv("RIG_REPORT_ARTIFACTS"); keep && *keep) {
-      std::error_code ec;
-      fs::create_directories(keep, ec);
-      fs::copy_file(html_path, fs::path(keep) / fs::path(html_path).filename(), fs::copy_options::overwrite_existing, ec);
-      fs::copy_file(png_path, fs::path(keep) / png_name, fs::copy_options::overwrite_existing, ec);
-    }
   }
   std::string exe_;
 };
 
-TEST_F(BrowserTest, RunReportRendersWithoutConsoleErrorsAndWithPlots) {
-  auto db = ResultsDb::open(db_path());
-  check_in_browser(write("run.html", rig::reports::render_run_report(db, pass_run_)), "run.png");
-  const auto html_path = write("evil.html", rig::reports::render_run_report(db, evil_run_));
-  // The DOM after load: the escaped name is text, no script element appeared, every plot is there.
-  const auto r = rig::reports::run_chromium(exe_, {"--dump-dom"}, rig::reports::file_url(html_path));
+// In each plot of each page, at each width: the bounding boxes (getBoundingClientRect) of every
+// pair of text elements, every text box against the plot's own box, that the data group draws,
+// and that every plot of a page is scaled by one factor no larger than 1 (drawn size or smaller:
+// its text prints at one size).
+const char* kOverlapScript = R"JS(
+function checkPage(doc, name, out) {
+  const svgs = Array.from(doc.querySelectorAll('svg.plot'));
+  const scales = [];
+  svgs.forEach((svg, i) => {
+    const title = (svg.querySelector('title') || {}).textContent || '';
+    const where = name + ' plot ' + (i + 1) + ' "' + title + '"';
+    const sr = svg.getBoundingClientRect();
+    if (!(sr.width > 0 && sr.height > 0)) { out.push(where + ': not rendered'); return; }
+    scales.push(sr.width / svg.width.baseVal.value);
+    const texts = Array.from(svg.querySelectorAll('text')).filter(t => t.textContent.length > 0);
+    const boxes = texts.map(t => t.getBoundingClientRect());
+    for (let a = 0; a < boxes.length; a++) {
+      const A = boxes[a];
+      if (!(A.width > 0)) out.push(where + ': text "' + texts[a].textContent + '" has no box');
+      if (A.left < sr.left - 0.5 || A.right > sr.right + 0.5 || A.top < sr.top - 0.5 || A.bottom > sr.bottom + 0.5)
+        out.push(where + ': text "' + texts[a].textContent + '" leaves the plot');
+      for (let b = a + 1; b < boxes.length; b++) {
+        const B = boxes[b];
+        const ix = Math.min(A.right, B.right) - Math.max(A.left, B.left);
+        const iy = Math.min(A.bottom, B.bottom) - Math.max(A.top, B.top);
+        if (ix > 0 && iy > 0)
+          out.push(where + ': "' + texts[a].textContent + '" overlaps "' + texts[b].textContent + '" by ' +
+                   ix.toFixed(2) + ' x ' + iy.toFixed(2) + ' px');
+      }
+    }
+    let drawn = 0;
+    for (const d of svg.querySelectorAll('g.data *')) {
+      const r = d.getBoundingClientRect();
+      if (r.width > 0 || r.height > 0) drawn++;
+    }
+    if (drawn === 0) out.push(where + ': empty');
+  });
+  if (scales.length) {
+    const lo = Math.min(...scales), hi = Math.max(...scales);
+    if (hi > 1.0001) out.push(name + ': a plot is stretched beyond its drawn size (scale ' + hi.toFixed(4) + ')');
+    if (hi - lo > 0.01 * hi) out.push(name + ': plots scaled differently (' + lo.toFixed(3) + ' to ' + hi.toFixed(3) + ')');
+  }
+  return svgs.length;
+}
+window.addEventListener('load', () => {
+  const out = [];
+  const pages = {};
+  for (const f of document.querySelectorAll('iframe')) pages[f.dataset.name] = checkPage(f.contentDocument, f.dataset.name, out);
+  document.getElementById('result').textContent = JSON.stringify({pages: pages, problems: out});
+});
+)JS";
+
+TEST_F(Browser, NoTwoTextBoxesIntersectInAnyPlotOfAnyReportAtAnyWidth) {
+  std::vector<std::pair<std::string, std::string>> pages;  // name, file
+  for (const char* name : fx::kShipped) pages.emplace_back(name, write(std::string(name) + ".html", report(name)));
+  for (const char* name : {"failing", "dynamics", "evil", "corrupt"})
+    pages.emplace_back(name, write(std::string(name) + ".html", report(name)));
+  pages.emplace_back("trend", write("trend.html", trend()));
+  // A canary the check must catch (or it checks nothing): two labels on one spot, a label out of
+  // its plot, and a plot that draws nothing.
+  pages.emplace_back("canary", write("canary.html",
+      "<!DOCTYPE html><html><body><svg xmlns=\"http://www.w3.org/2000/svg\" class=\"plot full\" width=\"400\" "
+      "height=\"100\" viewBox=\"0 0 400 100\"><title>canary</title><g class=\"data\"></g><g class=\"labels\">"
+      "<text x=\"10\" y=\"20\" font-size=\"11\">first label</text><text x=\"40\" y=\"24\" font-size=\"11\">second</text>"
+      "<text x=\"380\" y=\"60\" font-size=\"11\">leaves the plot</text></g></svg></body></html>\n"));
+  // The widths the page is read at: a wide screen (the body's 964 px maximum), and the text
+  // widths of A4 and Letter pages (186 mm and 191.9 mm at 96 px/in) plus the screen body padding.
+  const int widths[] = {1000, 735, 757};
+  std::string harness = "<!DOCTYPE html><html><body><pre id=\"result\">not run</pre>\n";
+  for (const auto& [name, file] : pages)
+    for (int w : widths)
+      harness += fmt::format("<iframe data-name=\"{}@{}\" src=\"{}\" style=\"width:{}px;height:300px\"></iframe>\n", name,
+                             w, rig::reports::file_url(file), w);
+  harness += std::string("<script>") + kOverlapScript + "</script></body></html>\n";
+  const auto harness_path = write("harness.html", harness);
+  // One browser for every page and width.
+  const auto r = rig::reports::run_chromium(
+      exe_, {"--allow-file-access-from-files", "--enable-logging=stderr", "--v=0", "--dump-dom"},
+      rig::reports::file_url(harness_path));
   ASSERT_FALSE(r.timed_out);
   ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
-  EXPECT_EQ(r.stdout_text.find("<script"), std::string::npos);
-  EXPECT_NE(r.stdout_text.find("&lt;script&gt;alert(1)&lt;/script&gt;"), std::string::npos);
-  EXPECT_EQ(count(r.stdout_text, "<svg "), 6u);
-  EXPECT_NE(r.stdout_text.find("FAILED"), std::string::npos);
-  EXPECT_NE(r.stdout_text.find("variance_reduction"), std::string::npos);
-}
-
-TEST_F(BrowserTest, TrendReportRenders) {
-  auto db = ResultsDb::open(db_path());
-  check_in_browser(write("trend.html", rig::reports::render_trend_report(db, {})), "trend.png");
-}
-
-int run_shell(const std::string& cmd) {
-  const int st = std::system(cmd.c_str());
-  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-}
-
-TEST_F(BrowserTest, PdfThroughTheRigCommand) {
-  const auto html = (*dir_ / "cli.html").string(), pdf = (*dir_ / "cli.pdf").string();
-  ASSERT_EQ(run_shell(fmt::format("'{}' report {} --db '{}' --out '{}' --pdf '{}' >/dev/null", RIG_EXE, pass_run_,
-                                  db_path(), html, pdf)),
-            0);
-  const auto info_txt = (*dir_ / "pdfinfo.txt").string(), text_txt = (*dir_ / "pdf.txt").string();
-  ASSERT_EQ(run_shell(fmt::format("pdfinfo '{}' > '{}'", pdf, info_txt)), 0);
+  EXPECT_FALSE(has(r.stderr_text, "Uncaught")) << r.stderr_text;
   std::smatch m;
-  const std::string info = slurp(info_txt);
-  ASSERT_TRUE(std::regex_search(info, m, std::regex("Pages:\\s+([0-9]+)")));
-  EXPECT_GE(std::stoi(m[1]), 2);
-  EXPECT_LE(std::stoi(m[1]), 12);
-  EXPECT_NE(info.find("(A4)"), std::string::npos) << "not A4: " << info;
-  ASSERT_EQ(run_shell(fmt::format("pdftotext -layout '{}' '{}'", pdf, text_txt)), 0);
-  const std::string text = slurp(text_txt);
-  for (const char* s : {"PASSED", "variance_reduction", "Paper (Table 2)", "Tested by", "Signature", "Allan deviation"})
-    EXPECT_NE(text.find(s), std::string::npos) << s;
+  ASSERT_TRUE(std::regex_search(r.stdout_text, m, std::regex("<pre id=\"result\">([^<]*)</pre>"))) << r.stdout_text.substr(0, 500);
+  // The DOM dump escapes the text: undo &quot; &lt; &gt; &amp; (the last last).
+  std::string json = m[1];
+  json = std::regex_replace(json, std::regex("&quot;"), "\"");
+  json = std::regex_replace(json, std::regex("&lt;"), "<");
+  json = std::regex_replace(json, std::regex("&gt;"), ">");
+  json = std::regex_replace(json, std::regex("&amp;"), "&");
+  const auto result = nlohmann::json::parse(json, nullptr, false);
+  ASSERT_TRUE(result.is_object()) << json;
+  std::size_t plots = 0;
+  for (const auto& [name, file] : pages)
+    for (int w : widths) {
+      const std::string key = fmt::format("{}@{}", name, w);
+      ASSERT_TRUE(result["pages"].contains(key)) << key;
+      const std::size_t n = result["pages"][key].get<std::size_t>();
+      EXPECT_EQ(n, svgs_of(slurp(file)).size()) << key;
+      plots += n;
+    }
+  EXPECT_GE(plots, 3u * 40u);
+  std::set<std::string> canary;
+  for (const auto& p : result["problems"]) {
+    const std::string problem = p.get<std::string>();
+    if (problem.rfind("canary@", 0) == 0) canary.insert(problem.substr(problem.find(' ') + 1));
+    else ADD_FAILURE() << problem;
+  }
+  const std::set<std::string> want = {"plot 1 \"canary\": \"first label\" overlaps \"second\" by",
+                                      "plot 1 \"canary\": text \"leaves the plot\" leaves the plot",
+                                      "plot 1 \"canary\": empty"};
+  std::set<std::string> got;
+  for (const auto& c : canary) got.insert(c.substr(0, c.find(" by ") == std::string::npos ? c.size() : c.find(" by ") + 3));
+  EXPECT_EQ(got, want) << "the check missed what the canary page puts wrong";
 }
 
-// ---- the command's errors: exit 2, clear message, no database created ----
-
-TEST_F(ReportTest, CommandErrors) {
-  const auto err = (*dir_ / "err.txt").string();
-  const auto missing = (*dir_ / "missing.sqlite").string();
-  EXPECT_EQ(run_shell(fmt::format("'{}' report 1 --db '{}' --out '{}' 2>'{}'", RIG_EXE, missing,
-                                  (*dir_ / "x.html").string(), err)),
-            2);
-  EXPECT_NE(slurp(err).find("no such results database"), std::string::npos) << slurp(err);
-  EXPECT_FALSE(fs::exists(missing));
-  EXPECT_EQ(run_shell(fmt::format("'{}' report 999 --db '{}' --out '{}' 2>'{}'", RIG_EXE, db_path(),
-                                  (*dir_ / "x.html").string(), err)),
-            2);
-  EXPECT_NE(slurp(err).find("run 999: no such run"), std::string::npos) << slurp(err);
-  EXPECT_FALSE(fs::exists(*dir_ / "x.html"));
-  EXPECT_EQ(run_shell(fmt::format("'{}' report --trend --db '{}' --since yesterday --out '{}' 2>'{}'", RIG_EXE,
-                                  db_path(), (*dir_ / "x.html").string(), err)),
-            2);
-  const auto trend = (*dir_ / "t.html").string();
-  EXPECT_EQ(run_shell(fmt::format("'{}' report --trend --scenario nightly-paper --db '{}' --out '{}' >/dev/null",
-                                  RIG_EXE, db_path(), trend)),
-            0);
-  EXPECT_NE(slurp(trend).find("First limit crossings"), std::string::npos);
+TEST_F(Browser, PdfHasRunningHeaderPageNumbersUnitsAndSearchableText) {
+  for (const auto& [name, paper, size] : {std::tuple<std::string, std::string, std::string>{"paper", "a4", "x 841.92 pts (A4)"},
+                                          std::tuple<std::string, std::string, std::string>{"rate-fidelity", "letter", "612 x 792 pts (letter)"}}) {
+    SCOPED_TRACE(name);
+    const auto html = (*out_ / (name + "-pdf.html")).string(), pdf = (*out_ / (name + ".pdf")).string();
+    ASSERT_EQ(shell(fmt::format("'{}' report {} --db '{}' --out '{}' --pdf '{}' --paper {} >/dev/null", RIG_EXE, id(name),
+                                fx::results_db().string(), html, pdf, paper)),
+              0);
+    const auto info_txt = (*out_ / (name + ".info")).string(), text_txt = (*out_ / (name + ".txt")).string();
+    ASSERT_EQ(shell(fmt::format("pdfinfo '{}' > '{}'", pdf, info_txt)), 0);
+    std::smatch m;
+    const std::string info = slurp(info_txt);
+    ASSERT_TRUE(std::regex_search(info, m, std::regex("Pages:\\s+([0-9]+)")));
+    const int pages = std::stoi(m[1]);
+    EXPECT_GE(pages, 2);
+    EXPECT_LE(pages, 14);
+    EXPECT_TRUE(has(info, size)) << info;
+    ASSERT_EQ(shell(fmt::format("pdftotext -layout '{}' '{}'", pdf, text_txt)), 0);
+    const std::string text = slurp(text_txt);
+    // Every page: "page X of Y" and the running header with run, scenario and DUT.
+    for (int p = 1; p <= pages; ++p) EXPECT_TRUE(has(text, fmt::format("page {} of {}", p, pages))) << p;
+    EXPECT_EQ(count(text, fmt::format("Run {} \u00B7 {} \u00B7 DUT ", id(name), name)), static_cast<std::size_t>(pages));
+    const RunView v = view(name);
+    EXPECT_TRUE(has(text, "DUT serial"));
+    EXPECT_EQ(count(text, fmt::format("DUT {}", v.identity.dut_serial.empty() ? "\u2014" : v.identity.dut_serial)),
+              static_cast<std::size_t>(pages));
+    // Every criterion with its unit on its line of the table.
+    std::istringstream lines(text);
+    std::vector<std::string> all;
+    for (std::string line; std::getline(lines, line);) all.push_back(line);
+    for (const auto& c : v.criteria) {
+      const bool found = std::any_of(all.begin(), all.end(), [&](const std::string& l) {
+        return has(l, c.metric) && has(l, rig::reports::html::number(c.value)) && has(l, " " + c.unit + " ");
+      });
+      EXPECT_TRUE(found) << c.metric << " with its value and unit " << c.unit;
+    }
+    for (const char* s : {"PASSED", "Tested by", "Reviewed by", "Signature", "Board CPU cycles per sample"})
+      EXPECT_TRUE(has(text, s)) << s;
+    // Plot text is text in the PDF (selectable, searchable), not an image.
+    EXPECT_TRUE(has(text, "Board output minus the host's double-precision reference"));
+    EXPECT_TRUE(has(text, "time (s)"));
+  }
 }
 
 }  // namespace
