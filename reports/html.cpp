@@ -78,6 +78,9 @@ table { border-collapse: collapse; width: 100%; margin: 6px 0 10px; }
 th, td { border: 1px solid #c8c8c8; padding: 3px 7px; text-align: left; vertical-align: top; }
 th { background: #f1f1f1; font-weight: 600; }
 td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
+td.num small { display: block; white-space: normal; text-align: left; max-width: 28em; }
+td.wrap { font-variant-numeric: tabular-nums; font-size: 12px; }
+table.criteria td, table.criteria th { font-size: 12.5px; }
 table.identity th { width: 17%; } table.identity td { width: 33%; }
 tr.group th { background: #e4e8ee; font-size: 12.5px; text-transform: uppercase; letter-spacing: 0.5px; }
 td.verdict-pass { color: #1b5e20; font-weight: 700; } td.verdict-fail { color: #a31515; font-weight: 700; }

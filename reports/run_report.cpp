@@ -227,16 +227,16 @@ std::string criteria_section(const RunView& v) {
       else if (c->origin == "schema-2-reason") origin = "<br><small>recovered from the run's reason</small>";
       const std::string band = rig::db::marginal_band_text(*c);
       o += fmt::format(
-          "<tr class=\"{}\"><td><code>{}</code>{}</td><td class=\"num\">{}</td><td>{}</td><td class=\"num\">{} {}</td>"
-          "<td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"verdict-{}\">{}</td></tr>\n",
+          "<tr class=\"{}\"><td><code>{}</code>{}</td><td class=\"num\">{}</td><td>{}</td><td class=\"num\">{}</td>"
+          "<td class=\"wrap\">{}</td><td class=\"wrap\">{}</td><td class=\"verdict-{}\">{}</td></tr>\n",
           verdict == "fail" ? "fail-row" : verdict == "marginal" ? "marginal-row" : "", h(c->metric), origin, measured,
-          h(c->unit), h(c->limit_text()), h(c->unit), band.empty() ? "\u2014" : h(band) + " " + h(c->unit),
-          m ? h(interval_text(m->detail)) : std::string(), verdict,
-          verdict == "fail" ? "FAIL" : verdict == "marginal" ? "MARGINAL" : "PASS");
+          h(c->unit), h(c->limit_text()), band.empty() ? "\u2014" : h(band), m ? h(interval_text(m->detail)) : std::string(),
+          verdict, verdict == "fail" ? "FAIL" : verdict == "marginal" ? "MARGINAL" : "PASS");
     }
   }
-  o += "</tbody></table>\n<p class=\"note\">Marginal: passed, but within the metric's marginal band of its limit "
-       "(docs/metrics.md); a marginal criterion still passes. Unit <code>1</code>: dimensionless.</p>\n";
+  o += "</tbody></table>\n<p class=\"note\">Measured value, limit, marginal band and interval are in the row's unit "
+       "(<code>1</code>: dimensionless). Marginal: passed, but within the metric's marginal band of its limit "
+       "(docs/metrics.md); a marginal criterion still passes.</p>\n";
   return o;
 }
 
@@ -527,11 +527,16 @@ std::string conformance_figures(const RunView& v, const std::string& unit) {
     o += figure(p.svg(), "");
   }
   std::string text;
+  const Metric* mismatch = v.metric("modelled_mismatch");
+  const bool differs_from_model = mismatch && std::isfinite(mismatch->value) && mismatch->value > 0;
   if (std::isfinite(mean)) {
     text = fmt::format("Mean offset of the board from the reference: {}{} (stored with <code>rms_reference_deviation</code>). ",
                        h(html::with_unit(mean, unit)),
                        std::isfinite(mean_ulp) ? fmt::format(", {:+.3f} single-precision ULP", mean_ulp) : std::string());
-    if (format == "c3x")
+    if (differs_from_model)
+      text += "The board does not compute what its bit-exact model computes (below), so its deviation from the "
+              "reference is not the rounding of its arithmetic: it is a defect of the board. ";
+    else if (format == "c3x")
       text += "Expected for a C3x board: each result is stored to single precision by STF, which drops the 8 low "
               "mantissa bits of the 40-bit register, i.e. truncates toward &minus;&infin; (docs/c3x-float.md), "
               "while the reference rounds to nearest in double; truncation sits on average half an ULP low, so a "
@@ -729,7 +734,7 @@ std::string frequency_figures(const RunView& v) {
 std::string dynamics_figures(const RunView& v, const std::string& unit) {
   const double rate = v.stream(StreamKind::kRaw).rate_hz;
   std::string o = tracking_figures(v, unit, rate) + step_figure(v) + frequency_figures(v);
-  return o.empty() ? o : "<h3>Dynamics</h3>\n" + o;
+  return o.empty() ? o : "<h3 id=\"dynamics\">Dynamics</h3>\n" + o;
 }
 
 // ---------------------------------------------------------------- health
@@ -893,7 +898,7 @@ std::string render_run_report(const RunView& v, const ReportOptions& options) {
                    h(v.scenario.name.empty() ? "(no scenario)" : v.scenario.name));
   if (!v.scenario.purpose.empty()) o += "<p class=\"purpose\">" + h(v.scenario.purpose) + "</p>\n";
   o += identity_section(v);
-  o += "<h2>Acceptance criteria</h2>\n" + criteria_section(v);
+  o += "<h2 id=\"criteria\">Acceptance criteria</h2>\n" + criteria_section(v);
 
   const std::string unit = v.run.signal_unit.empty() ? std::string("unit not recorded") : v.run.signal_unit;
   // Each group's figures where the run measured that group: noise figures only for a record
@@ -906,7 +911,7 @@ std::string render_run_report(const RunView& v, const ReportOptions& options) {
   if (!motion && std::isfinite(metric_value(v, "raw_variance"))) figs += noise_figures(v, unit);
   figs += dynamics_figures(v, unit);
   figs += health_figures(v);
-  if (!figs.empty()) o += "<h2>Figures</h2>\n" + figs;
+  if (!figs.empty()) o += "<h2 id=\"figures\">Figures</h2>\n" + figs;
   if (v.scenario.reproduces == "paper-table2") o += table2_section(v);
   o += info_section(v);
   o += link_section(v);

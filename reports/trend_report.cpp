@@ -133,7 +133,7 @@ std::string render_trend_report(const TrendView& t, const ReportOptions& options
         if (std::isfinite(p.value)) lo = std::min(lo, p.value), hi = std::max(hi, p.value);
     }
     Plot p(fmt::format("{} ({})", metric, group_of[metric].empty() ? "no group" : group_of[metric]), "date (UTC)",
-           fmt::format("{} ({})", metric, unit.empty() ? "value" : unit));
+           fmt::format("value ({})", unit.empty() ? "unit not recorded" : unit));
     p.scales(Scale::kDate, Scale::kLinear).size(900, 280);
     // Limits: one line per distinct limit value; the plotted range takes a limit in when it lies
     // within one data span of the values, else the line is named as off scale (values stay readable).
@@ -158,7 +158,7 @@ std::string render_trend_report(const TrendView& t, const ReportOptions& options
       r.at = at;
       r.color = kFailColor;
       r.dash = Dash::dashed;
-      r.label = fmt::format("limit {:g} {} ({})", at, unit, names);
+      r.label = fmt::format("limit {:g}{} ({})", at, unit.empty() || unit == "1" ? std::string() : " " + unit, names);
       p.add(std::move(r));
     }
     for (const auto& [s, tr] : tracks) {

@@ -240,9 +240,13 @@ TEST_F(Reports, FailingCriteriaComeFirstInTheirGroupsAndGroupsWithFailuresFirst)
     else if (criteria.compare(pos, 14, "<tr class=\"\"><") == 0 || criteria.compare(pos, 24, "<tr class=\"marginal-row\"") == 0)
       seen_pass = true;
   }
+  // The stale board's offset from the reference is not put down to rounding.
+  EXPECT_TRUE(has(html, "it is a defect of the board"));
+  EXPECT_FALSE(has(html, "truncates toward &minus;&infin;"));
   // Marginal bands are shown with the limit.
-  EXPECT_TRUE(has(html, "[10, 11) 1")) << "variance_reduction's 10 % band";
-  EXPECT_TRUE(has(html, "(4.5e-05, 5e-05] deg/s"));
+  EXPECT_TRUE(has(html, "<td class=\"num\">&gt;= 10</td><td class=\"wrap\">[10, 11)</td>"))
+      << "variance_reduction's 10 % band";
+  EXPECT_TRUE(has(html, "<td>deg/s</td><td class=\"num\">&lt;= 5e-05</td><td class=\"wrap\">(4.5e-05, 5e-05]</td>"));
 }
 
 TEST_F(Reports, DynamicRunShowsStepGainPhaseAndTheMinus3dBPoint) {
@@ -335,7 +339,7 @@ TEST_F(Reports, TrendOverThirtyNightsHasDatesPanelsLimitsAndTheFirstCrossing) {
   EXPECT_GE(dates.size(), 4u);
   EXPECT_FALSE(has(*vr, ">0.5<"));  // no fractional run index
   // The limit line, the first crossing ringed and in the table: the 23rd night (2026-11-23).
-  EXPECT_TRUE(has(*vr, "limit 10 1 (nightly-paper)"));
+  EXPECT_TRUE(has(*vr, "limit 10 (nightly-paper)"));
   std::int64_t first_fail = 0;
   for (const auto& r : t.runs)
     if (!first_fail && r.run.status == RunStatus::kFailed) first_fail = r.run.id;
