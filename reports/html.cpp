@@ -1,5 +1,6 @@
 #include "reports/html.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -28,6 +29,21 @@ std::string number(double v) { return std::isfinite(v) ? fmt::format("{:.6g}", v
 std::string with_unit(double v, const std::string& unit) {
   if (!std::isfinite(v)) return "not measured";
   return unit.empty() ? number(v) : fmt::format("{} {}", number(v), unit);
+}
+
+std::string status_word(rig::db::RunStatus s) {
+  switch (s) {
+    case rig::db::RunStatus::kPassed: return "PASSED";
+    case rig::db::RunStatus::kFailed: return "FAILED";
+    case rig::db::RunStatus::kAborted: return "ABORTED";
+    case rig::db::RunStatus::kRunning: return "RUNNING";
+  }
+  return "?";
+}
+
+std::size_t group_rank(const std::string& group) {
+  static const char* const kOrder[] = {"conformance", "noise", "dynamics", "health", "link", "model"};
+  return static_cast<std::size_t>(std::find(std::begin(kOrder), std::end(kOrder), group) - std::begin(kOrder));
 }
 
 double parse_utc(const std::string& iso) {

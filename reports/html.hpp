@@ -8,6 +8,7 @@
 #include <string_view>
 
 #include "reports/svg.hpp"
+#include "rig/db/results_db.hpp"
 
 namespace rig::reports {
 
@@ -32,6 +33,12 @@ std::string number(double v);
 // A value with its unit: "1.2e-07 deg/s"; the dimensionless unit "1" is written as "1" too,
 // because that is what the measurement model calls it.
 std::string with_unit(double v, const std::string& unit);
+
+// "PASSED", "FAILED", "ABORTED", "RUNNING".
+std::string status_word(rig::db::RunStatus s);
+// Where a criterion group sits in the reports' fixed order: conformance, noise, dynamics, health,
+// link, model; anything else after them.
+std::size_t group_rank(const std::string& group);
 
 // Seconds since 1970 of a stored UTC ISO-8601 stamp ("2026-12-14T05:01:02.345Z"); NaN when unreadable.
 double parse_utc(const std::string& iso);

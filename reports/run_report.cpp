@@ -25,7 +25,9 @@ using rig::db::RunView;
 using rig::db::StreamKind;
 using rig::db::StreamState;
 using rig::db::StreamView;
+using html::group_rank;
 using html::h;
+using html::status_word;
 
 namespace {
 
@@ -38,8 +40,6 @@ constexpr const char* kGuideColor = "#444444";
 constexpr const char* kLimitColor = "#B2182B";
 constexpr const char* kSignalColor = "#555555";
 
-constexpr const char* kGroupOrder[] = {"conformance", "noise", "dynamics", "health", "link", "model"};
-
 std::string group_title(const std::string& g) {
   if (g == "conformance") return "Conformance: the board against its models";
   if (g == "noise") return "Noise: the paper's figures on the quiet scored samples";
@@ -48,21 +48,6 @@ std::string group_title(const std::string& g) {
   if (g == "link") return "Link";
   if (g == "model") return "Model and calibration";
   return g.empty() ? "Other (stored before groups existed)" : g;
-}
-
-std::size_t group_rank(const std::string& g) {
-  const auto it = std::find(std::begin(kGroupOrder), std::end(kGroupOrder), g);
-  return static_cast<std::size_t>(it - std::begin(kGroupOrder));
-}
-
-std::string status_word(RunStatus s) {
-  switch (s) {
-    case RunStatus::kPassed: return "PASSED";
-    case RunStatus::kFailed: return "FAILED";
-    case RunStatus::kAborted: return "ABORTED";
-    case RunStatus::kRunning: return "RUNNING";
-  }
-  return "?";
 }
 
 std::string dash_if_empty(const std::string& s) { return s.empty() ? std::string("\u2014") : s; }
@@ -679,39 +664,13 @@ std::string frequency_figures(const RunView& v) {
   }
   if (f.empty()) return missing_figure("Gain and phase", "the stored frequency points are incomplete");
   const double dc = metric_value(v, "dc_gain"), bw = metric_value(v, "bandwidth_3db_hz");
-  std::string o;
-  {
-    Plot p("Gain against frequency (stepped sine)", "frequency (Hz)", "gain (dB)");
+  // Measured points against the closed form's line, and the -3 dB frequency as a vertical line.
+  auto plot = [&](const char* title, const char* y_label, const std::vector<double>& measured,
+                  const std::vector<double>& expected, Marker marker, bool label_bandwidth) {
+    Plot p(title, "frequency (Hz)", y_label);
     p.scales(Scale::kLog, Scale::kLinear);
-    Series e{"closed form of the configured filter", kGuideColor, f, gain_exp_db, Dash::dashed};
-    Series m{"board (measured)", kBoardColor, f, gain_db, Dash::solid, Marker::circle};
-    m.line = false;
-    p.add(std::move(e)).add(std::move(m));
-    if (dc > 0) {
-      Rule r;
-      r.at = 20 * std::log10(dc) - 10 * std::log10(2.0);
-      r.color = "#777777";
-      r.dash = Dash::dotted;
-      r.label = fmt::format("\u22123 dB below the DC gain ({:.2f} dB)", r.at);
-      p.add(std::move(r));
-    }
-    if (bw > 0) {
-      Rule r;
-      r.horizontal = false;
-      r.at = bw;
-      r.color = kLimitColor;
-      r.dash = Dash::dashed;
-      r.label = fmt::format("\u22123 dB at {}", html::with_unit(bw, metric_unit(v, "bandwidth_3db_hz")));
-      p.add(std::move(r));
-      p.add(Annotation{bw, 20 * std::log10(dc) - 10 * std::log10(2.0), "", kLimitColor});
-    }
-    o += figure(p.svg(), "");
-  }
-  {
-    Plot p("Phase against frequency (stepped sine)", "frequency (Hz)", "phase (deg)");
-    p.scales(Scale::kLog, Scale::kLinear);
-    Series e{"closed form of the configured filter", kGuideColor, f, phase_exp, Dash::dashed};
-    Series m{"board (measured)", kBoardColor, f, phase, Dash::solid, Marker::square};
+    Series e{"closed form of the configured filter", kGuideColor, f, expected, Dash::dashed};
+    Series m{"board (measured)", kBoardColor, f, measured, Dash::solid, marker};
     m.line = false;
     p.add(std::move(e)).add(std::move(m));
     if (bw > 0) {
@@ -721,8 +680,28 @@ std::string frequency_figures(const RunView& v) {
       r.color = kLimitColor;
       r.dash = Dash::dashed;
       r.legend = "\u22123 dB frequency";
+      if (label_bandwidth) r.label = fmt::format("\u22123 dB at {}", html::with_unit(bw, metric_unit(v, "bandwidth_3db_hz")));
       p.add(std::move(r));
     }
+    return p;
+  };
+  std::string o;
+  {
+    Plot p = plot("Gain against frequency (stepped sine)", "gain (dB)", gain_db, gain_exp_db, Marker::circle, true);
+    if (dc > 0) {
+      const double level = 20 * std::log10(dc) - 10 * std::log10(2.0);
+      Rule r;
+      r.at = level;
+      r.color = "#777777";
+      r.dash = Dash::dotted;
+      r.label = fmt::format("\u22123 dB below the DC gain ({:.2f} dB)", level);
+      p.add(std::move(r));
+      if (bw > 0) p.add(Annotation{bw, level, "", kLimitColor});  // the -3 dB point
+    }
+    o += figure(p.svg(), "");
+  }
+  {
+    Plot p = plot("Phase against frequency (stepped sine)", "phase (deg)", phase, phase_exp, Marker::square, false);
     o += figure(p.svg(), fmt::format("Measured gain and phase per burst and the closed form they are judged against "
                                      "(<code>sine_gain_error_max</code> detail); DC gain {}, bandwidth {}.",
                                      h(html::with_unit(dc, metric_unit(v, "dc_gain"))),

@@ -19,7 +19,9 @@ using rig::db::CriterionRecord;
 using rig::db::RunStatus;
 using rig::db::TrendRun;
 using rig::db::TrendView;
+using html::group_rank;
 using html::h;
+using html::status_word;
 
 namespace {
 
@@ -27,22 +29,6 @@ constexpr const char* kColors[] = {"#0072B2", "#D55E00", "#009E73", "#CC79A7", "
 constexpr Marker kMarkers[] = {Marker::circle, Marker::square, Marker::triangle, Marker::diamond};
 constexpr Dash kDashes[] = {Dash::solid, Dash::dashed, Dash::dotted, Dash::dash_dot, Dash::long_dash};
 constexpr const char* kFailColor = "#B2182B";
-constexpr const char* kGroupOrder[] = {"conformance", "noise", "dynamics", "health", "link", "model"};
-
-std::size_t group_rank(const std::string& g) {
-  return static_cast<std::size_t>(std::find(std::begin(kGroupOrder), std::end(kGroupOrder), g) - std::begin(kGroupOrder));
-}
-
-std::string status_word(RunStatus s) {
-  switch (s) {
-    case RunStatus::kPassed: return "PASSED";
-    case RunStatus::kFailed: return "FAILED";
-    case RunStatus::kAborted: return "ABORTED";
-    case RunStatus::kRunning: return "RUNNING";
-  }
-  return "?";
-}
-
 std::string date_of(const std::string& iso) { return iso.size() >= 16 ? iso.substr(0, 10) + " " + iso.substr(11, 5) : iso; }
 
 struct Point {

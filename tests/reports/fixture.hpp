@@ -12,7 +12,10 @@
 //   index.json       run ids by name.
 #pragma once
 
+#include <sys/wait.h>
+
 #include <cstdint>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -27,12 +30,20 @@ inline std::filesystem::path results_db() { return dir() / "results.sqlite"; }
 inline std::filesystem::path trend_db() { return dir() / "trend.sqlite"; }
 inline std::filesystem::path index_file() { return dir() / "index.json"; }
 
-inline nlohmann::json index() {
-  std::ifstream in(index_file());
+inline std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
   std::stringstream ss;
   ss << in.rdbuf();
-  return nlohmann::json::parse(ss.str(), nullptr, false);
+  return ss.str();
 }
+
+// A shell command's exit status (-1 when it did not exit normally).
+inline int shell(const std::string& cmd) {
+  const int st = std::system(cmd.c_str());
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+inline nlohmann::json index() { return nlohmann::json::parse(slurp(index_file()), nullptr, false); }
 
 // Names of the runs in results.sqlite, in index.json.
 inline constexpr const char* kShipped[] = {"paper", "paper-exact", "rate-fidelity", "soak", "link-faults"};

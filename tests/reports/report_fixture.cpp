@@ -35,17 +35,8 @@ namespace fx = rig::reports::fixture;
 
 namespace {
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-int shell(const std::string& cmd) {
-  const int st = std::system(cmd.c_str());
-  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-}
+using fx::shell;
+using fx::slurp;
 
 void sql(const fs::path& db, const std::string& statement) {
   sqlite3* h = nullptr;

@@ -36,17 +36,8 @@ using namespace rig::db;
 
 namespace {
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-int shell(const std::string& cmd) {
-  const int st = std::system(cmd.c_str());
-  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-}
+using fx::shell;
+using fx::slurp;
 
 std::size_t count(const std::string& s, const std::string& what) {
   std::size_t n = 0;
