@@ -44,7 +44,8 @@ std::vector<MetricDef> build_registry() {
        "as `raw_covariance`", {}});
   add({"raw_arw", G::noise, U::angle_random_walk, S::quiet, "angle random walk of the input",
        "overlapping Allan deviation (octave taus) of the longest quiet stretch, slope -1/2 line read at tau = 1 s "
-       "(docs/allan.md); NaN without a -1/2 region; detail `tau`, `adev`",
+       "(docs/allan.md); NaN without a -1/2 region; detail `tau`, `adev`, `read_off` (point, slope, tau_s, adev "
+       "of each slope line read)",
        {}});
   add({"filtered_arw", G::noise, U::angle_random_walk, S::quiet, "angle random walk of the board's output",
        "as `raw_arw`", {}});
@@ -85,7 +86,9 @@ std::vector<MetricDef> build_registry() {
        "on the same input words; detail `worst_index`, `board`, `reference`", {{"reference_deviation_max", B::upper}},
        0.1});
   add({"rms_reference_deviation", G::conformance, U::signal, S::whole, "RMS(filtered - reference)",
-       "as `max_reference_deviation`", {{"reference_rms_max", B::upper}}, 0.1});
+       "as `max_reference_deviation`; detail `mean` (signed mean of filtered - reference), `mean_ulp` (the same in "
+       "single-precision ULPs of the reference: a C3x board truncates, about -0.5)",
+       {{"reference_rms_max", B::upper}}, 0.1});
   add({"modelled_mismatch", G::conformance, U::samples, S::whole,
        "output words that differ from the host's bit-exact model of the board's arithmetic",
        "C3x or IEEE single model, per the board's HELLO float format; 0 = the board computed exactly what the model "
@@ -98,7 +101,8 @@ std::vector<MetricDef> build_registry() {
   // ---- dynamics: the rate signals, on the scored segment ----
   add({"tracking_error_rms", G::dynamics, U::signal, S::signal,
        "RMS(response - signal), response = filtered - (calibration bias + trend)",
-       "from the first non-zero signal sample of the scored segment; drift residue counts as error",
+       "from the first non-zero signal sample of the scored segment; drift residue counts as error; detail `trace`: "
+       "signal, response and error as min/max per bucket (at most 600), for the report",
        {{"tracking_error_max", B::upper}}, 0.1});
   add({"tracking_delay_s", G::dynamics, U::seconds, S::signal,
        "lag (0..5 s) maximising the cross-covariance of the response with the signal",
