@@ -678,7 +678,7 @@ std::string frequency_figures(const RunView& v) {
       r.horizontal = false;
       r.at = bw;
       r.color = kLimitColor;
-      r.dash = Dash::dashed;
+      r.dash = Dash::long_dash;
       r.legend = "\u22123 dB frequency";
       if (label_bandwidth) r.label = fmt::format("\u22123 dB at {}", html::with_unit(bw, metric_unit(v, "bandwidth_3db_hz")));
       p.add(std::move(r));

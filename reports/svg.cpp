@@ -749,6 +749,7 @@ std::string Plot::svg() const {
   for (std::size_t i = 0; i < items.size(); ++i) {
     const auto& it = items[i];
     const double x = legend_pos[i].x, cy = legend_pos[i].baseline - text_ascent(kLegendPx) + text_height(kLegendPx) / 2;
+    o += "<g class=\"swatch\">";
     if (it.kind == LegendItem::Kind::fill) {
       o += fmt::format("<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"10\" fill=\"{}\" fill-opacity=\"{}\" stroke=\"{}\"/>\n",
                        num(x), num(cy - 5), kSwatch, it.hatched ? fmt::format("url(#{})", it.pattern) : xml_escape(it.color),
@@ -759,6 +760,7 @@ std::string Plot::svg() const {
                          num(cy), num(x + kSwatch), num(cy), xml_escape(it.color), dash_array(it.dash));
       o += marker_svg(it.marker, x + kSwatch / 2, cy, it.color);
     }
+    o += "</g>\n";
   }
   o += "<g class=\"labels\">\n";
   for (const auto& t : texts) o += text_svg(t);

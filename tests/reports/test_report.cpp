@@ -19,6 +19,7 @@
 #include <vector>
 
 #include <fmt/core.h>
+#include <gtest/gtest-spi.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -183,6 +184,42 @@ TEST_F(Reports, EveryShippedScenarioShowsIdentityVerdictAndItsFigures) {
     EXPECT_EQ(has(html, "Tracking error: response"), motion);
     EXPECT_EQ(has(html, "Rate signal and the board&#39;s response"), motion);
   }
+}
+
+// Readable without colour: in every legend, no two entries draw the same swatch once colours are
+// ignored (they differ by dash pattern, marker shape, fill or hatching).
+void expect_legends_readable_in_greyscale(const std::string& html, const std::string& what) {
+  const std::regex colour("(stroke|fill)=\"#[0-9A-Fa-f]{6}\"|[a-z0-9]+=\"-?[0-9.]+\"|points=\"[^\"]*\"|d=\"[^\"]*\"|"
+                          "url\\(#righatch[0-9_]+\\)");
+  for (const auto& svg : svgs_of(html)) {
+    std::vector<std::string> swatches;
+    for (auto p = svg.find("<g class=\"swatch\">"); p != std::string::npos; p = svg.find("<g class=\"swatch\">", p + 1)) {
+      std::string sw = svg.substr(p, svg.find("</g>", p) - p);
+      const bool hatched = has(sw, "url(#righatch");
+      sw = std::regex_replace(sw, colour, "");
+      swatches.push_back(sw + (hatched ? " hatched" : ""));
+    }
+    for (std::size_t a = 0; a < swatches.size(); ++a)
+      for (std::size_t b = a + 1; b < swatches.size(); ++b)
+        EXPECT_NE(swatches[a], swatches[b]) << what << ": plot '" << title_of(svg) << "': legend entries " << a + 1
+                                            << " and " << b + 1 << " differ only by colour";
+  }
+}
+
+TEST_F(Reports, EveryLegendReadsWithoutColour) {
+  for (const char* name : fx::kShipped) expect_legends_readable_in_greyscale(report(name), name);
+  for (const char* name : {"failing", "dynamics"}) expect_legends_readable_in_greyscale(report(name), name);
+  expect_legends_readable_in_greyscale(trend(), "trend");
+  // And the check catches two swatches that differ by colour alone.
+  rig::reports::Plot p("two", "x", "y");
+  rig::reports::Series a, b;
+  a.label = "a";
+  b.label = "b";
+  a.x = b.x = {0, 1};
+  a.y = b.y = {0, 1};
+  b.color = "#D55E00";
+  p.add(a).add(b);
+  EXPECT_NONFATAL_FAILURE(expect_legends_readable_in_greyscale(p.svg(), "canary"), "differ only by colour");
 }
 
 TEST_F(Reports, Table2StatesThePapersInconsistency) {
