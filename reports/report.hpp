@@ -23,6 +23,9 @@ struct PaperTable2 {
 };
 
 std::string render_run_report(const rig::db::RunView& run, const ReportOptions& options = {});
+// Whether the run report draws the noise figures (time series, histograms, Allan deviation of the
+// quiet scored samples): when the scenario judges noise, or when the record has no motion.
+bool shows_noise_figures(const rig::db::RunView& run);
 std::string render_trend_report(const rig::db::TrendView& trend, const ReportOptions& options = {});
 
 }  // namespace rig::reports

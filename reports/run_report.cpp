@@ -333,15 +333,25 @@ struct AllanStored {
   std::vector<double> tau, adev;
   nlohmann::json read_off;
 };
-std::optional<AllanStored> allan_stored(const RunView& v, const char* metric) {
+// The stored curve and where its slope lines were read (`*_arw` detail `read_off`); the bias
+// instability's point also from `*_bias_instability` detail `first_flat_minimum` (tau_s,
+// adev_minimum) when the read-off lacks it.
+std::optional<AllanStored> allan_stored(const RunView& v, const char* metric, const char* bias_metric) {
   const auto& d = metric_detail(v, metric);
-  AllanStored a{json_numbers(d, "tau"), json_numbers(d, "adev"), d.is_object() && d.contains("read_off") ? d["read_off"] : nlohmann::json()};
+  AllanStored a{json_numbers(d, "tau"), json_numbers(d, "adev"),
+                d.is_object() && d.contains("read_off") ? d["read_off"] : nlohmann::json::object()};
   if (a.tau.size() < 2 || a.tau.size() != a.adev.size()) return std::nullopt;
+  const auto& b = metric_detail(v, bias_metric);
+  if (!a.read_off.contains("bias_instability") && b.is_object() && b.contains("first_flat_minimum")) {
+    const auto& m = b["first_flat_minimum"];
+    a.read_off["bias_instability"] = {{"slope", 0.0}, {"tau_s", json_number(m, "tau_s")}, {"adev", json_number(m, "adev_minimum")}};
+  }
   return a;
 }
 
 std::string allan_figure(const RunView& v, const std::string& unit) {
-  const auto raw = allan_stored(v, "raw_arw"), filtered = allan_stored(v, "filtered_arw");
+  const auto raw = allan_stored(v, "raw_arw", "raw_bias_instability");
+  const auto filtered = allan_stored(v, "filtered_arw", "filtered_bias_instability");
   if (!raw && !filtered) return missing_figure("Allan deviation", "the run stored no Allan curve (raw_arw detail)");
   Plot p("Allan deviation (overlapping, octave taus) of the longest quiet stretch", "averaging time \u03C4 (s)",
          "Allan deviation (" + unit + ")");
@@ -550,19 +560,30 @@ std::string conformance_figures(const RunView& v, const std::string& unit) {
 
 // ---------------------------------------------------------------- dynamics
 
+// The test window's signal, response and error as min/max per bucket: `dc_gain` detail `trace`
+// (the [dynamics] test signal), or `tracking_error_rms` detail `trace` (runs before [dynamics]).
 std::string tracking_figures(const RunView& v, const std::string& unit, double rate) {
-  const auto& d = metric_detail(v, "tracking_error_rms");
-  if (!d.is_object() || !d.contains("trace")) {
-    if (v.metric("tracking_error_rms"))
-      return missing_figure("Tracking", "this run stored no tracking trace (stored before it was)");
+  const nlohmann::json* trace = nullptr;
+  std::string source;
+  for (const char* name : {"dc_gain", "tracking_error_rms"}) {
+    const auto& d = metric_detail(v, name);
+    if (d.is_object() && d.contains("trace") && d["trace"].is_object()) {
+      trace = &d["trace"];
+      source = name;
+      break;
+    }
+  }
+  if (!trace) {
+    if (v.metric("tracking_error_rms")) return missing_figure("Tracking", "this run stored no tracking trace (stored before it was)");
     return {};
   }
-  const auto& t = d["trace"];
+  const auto& t = *trace;
   const auto at = json_numbers(t, "bucket_first_sample");
   const auto smin = json_numbers(t, "signal_min"), smax = json_numbers(t, "signal_max");
   const auto rmin = json_numbers(t, "response_min"), rmax = json_numbers(t, "response_max");
   const auto emin = json_numbers(t, "error_min"), emax = json_numbers(t, "error_max");
-  if (at.empty() || smin.size() != at.size() || rmin.size() != at.size() || emin.size() != at.size())
+  if (at.empty() || smin.size() != at.size() || smax.size() != at.size() || rmin.size() != at.size() ||
+      rmax.size() != at.size() || emin.size() != at.size() || emax.size() != at.size())
     return missing_figure("Tracking", "the stored tracking trace is incomplete");
   const double fs = rate > 0 ? rate : 1.0;
   std::vector<double> x(at.size());
@@ -600,20 +621,32 @@ std::string tracking_figures(const RunView& v, const std::string& unit, double r
       r.label = fmt::format("limit on the RMS: {} {}", c->limit_text(), c->unit);
       p.add(std::move(r));
     }
-    o += figure(p.svg(), fmt::format("From sample {} (the first non-zero signal sample of the scored segment), {} "
-                                     "buckets of min/max stored by the run (<code>tracking_error_rms</code> detail).",
-                                     json_scalar_text(t.value("first_sample", nlohmann::json(0))), at.size()));
+    o += figure(p.svg(), fmt::format("From sample {}, {} buckets of min/max stored by the run (<code>{}</code> detail "
+                                     "<code>trace</code>). The response includes what the filter does to the drift.",
+                                     json_scalar_text(t.value("first_sample", nlohmann::json(0))), at.size(), source));
   }
   return o;
 }
 
+// "measured / closed form" for a figure and its *_expected metric (a `detail.expected` when the
+// run stored the expectation with the measurement).
+std::string measured_and_expected(const RunView& v, const char* measured, const char* expected) {
+  const Metric* m = v.metric(measured);
+  if (!m) return {};
+  double e = metric_value(v, expected);
+  if (!std::isfinite(e)) e = json_number(m->detail, "expected");
+  return fmt::format("<code>{}</code> {} / {}", measured, h(html::with_unit(m->value, m->unit)),
+                     h(html::with_unit(e, m->unit)));
+}
+
+// The normalised step response the score phase stored (`rise_time_s` detail `step_response`:
+// t_s, measured, expected) beside the closed form's.
 std::string step_figure(const RunView& v) {
   const auto& d = metric_detail(v, "rise_time_s");
-  if (!d.is_object() || !d.contains("trace")) return {};
-  const auto& t = d["trace"];
-  const double dt = json_number(t, "dt_s");
-  const auto measured = json_numbers(t, "measured"), expected = json_numbers(t, "expected");
-  if (!(dt > 0) || measured.empty()) return missing_figure("Step response", "the stored step trace is incomplete");
+  if (!d.is_object() || !d.contains("step_response")) return {};
+  const auto& t = d["step_response"];
+  const auto ts = json_numbers(t, "t_s"), measured = json_numbers(t, "measured"), expected = json_numbers(t, "expected");
+  if (ts.empty() || measured.size() != ts.size()) return missing_figure("Step response", "the stored step response is incomplete");
   Plot p("Step response, normalised (0 before the step, 1 after)", "time after the step (s)", "normalised response (1)");
   Series m, e;
   m.label = "board (measured)";
@@ -624,8 +657,9 @@ std::string step_figure(const RunView& v) {
   e.color = kGuideColor;
   e.dash = Dash::dashed;
   e.width = 1.4;
-  for (std::size_t i = 0; i < measured.size(); ++i) m.x.push_back(static_cast<double>(i) * dt), m.y.push_back(measured[i]);
-  for (std::size_t i = 0; i < expected.size(); ++i) e.x.push_back(static_cast<double>(i) * dt), e.y.push_back(expected[i]);
+  m.x = ts;
+  m.y = measured;
+  if (expected.size() == ts.size()) e.x = ts, e.y = expected;
   p.add(std::move(m)).add(std::move(e));
   for (double level : {0.1, 0.9}) {
     Rule r;
@@ -636,40 +670,55 @@ std::string step_figure(const RunView& v) {
     r.label = fmt::format("{:.0f} %", level * 100);
     p.add(std::move(r));
   }
-  std::string caption = "Stored figures (measured / closed form): ";
-  bool first = true;
-  for (const char* name : {"rise_time_s", "settling_time_s", "overshoot", "group_delay_s", "dc_gain"}) {
-    const Metric* mm = v.metric(name);
-    if (!mm) continue;
-    caption += fmt::format("{}<code>{}</code> {} / {}", first ? "" : "; ", name, h(html::with_unit(mm->value, mm->unit)),
-                           h(html::with_unit(json_number(mm->detail, "expected"), mm->unit)));
-    first = false;
+  std::string caption;
+  for (const auto& [a, b] : {std::pair{"rise_time_s", "rise_time_expected_s"}, {"settling_time_s", "settling_time_expected_s"},
+                             {"overshoot", "overshoot_expected"}, {"group_delay_s", "group_delay_expected_s"}}) {
+    const std::string part = measured_and_expected(v, a, b);
+    if (!part.empty()) caption += (caption.empty() ? "" : "; ") + part;
   }
-  return figure(p.svg(), caption + ".");
+  return figure(p.svg(), "Stored figures, measured / closed form: " + caption + ".");
 }
 
+// Gain and phase per stepped-sine burst (`sine_gain_error` detail `frequencies`) against the
+// closed form's curve (`bandwidth_3db_expected_hz` detail `curve`), with the -3 dB level and
+// frequency.
 std::string frequency_figures(const RunView& v) {
-  const auto& d = metric_detail(v, "sine_gain_error_max");
-  if (!d.is_object() || !d.contains("points") || !d["points"].is_array() || d["points"].empty()) return {};
-  std::vector<double> f, gain_db, phase, f_exp, gain_exp_db, phase_exp;
-  for (const auto& pt : d["points"]) {
-    const double hz = json_number(pt, "f_hz"), g = json_number(pt, "gain"), ph = json_number(pt, "phase_deg");
-    const double ge = json_number(pt, "expected_gain"), pe = json_number(pt, "expected_phase_deg");
+  const auto& d = metric_detail(v, "sine_gain_error");
+  if (!d.is_object() || !d.contains("frequencies") || !d["frequencies"].is_array() || d["frequencies"].empty()) return {};
+  std::vector<double> f, gain_db, phase, ef, egain_db, ephase;
+  for (const auto& pt : d["frequencies"]) {
+    const double hz = json_number(pt, "f_hz"), g = json_number(pt, "gain");
     if (!(hz > 0)) continue;
     f.push_back(hz);
     gain_db.push_back(g > 0 ? 20 * std::log10(g) : std::nan(""));
-    phase.push_back(ph);
-    gain_exp_db.push_back(ge > 0 ? 20 * std::log10(ge) : std::nan(""));
-    phase_exp.push_back(pe);
+    phase.push_back(json_number(pt, "phase_deg"));
   }
   if (f.empty()) return missing_figure("Gain and phase", "the stored frequency points are incomplete");
+  const auto& curve = metric_detail(v, "bandwidth_3db_expected_hz");
+  if (curve.is_object() && curve.contains("curve")) {
+    ef = json_numbers(curve["curve"], "f_hz");
+    for (double g : json_numbers(curve["curve"], "gain")) egain_db.push_back(g > 0 ? 20 * std::log10(g) : std::nan(""));
+    ephase = json_numbers(curve["curve"], "phase_deg");
+  }
+  if (ef.empty() || egain_db.size() != ef.size() || ephase.size() != ef.size()) {  // the per-burst expectations
+    ef = f;
+    egain_db.clear();
+    ephase.clear();
+    for (const auto& pt : d["frequencies"]) {
+      if (!(json_number(pt, "f_hz") > 0)) continue;
+      const double g = json_number(pt, "gain_expected");
+      egain_db.push_back(g > 0 ? 20 * std::log10(g) : std::nan(""));
+      ephase.push_back(json_number(pt, "phase_expected_deg"));
+    }
+  }
   const double dc = metric_value(v, "dc_gain"), bw = metric_value(v, "bandwidth_3db_hz");
-  // Measured points against the closed form's line, and the -3 dB frequency as a vertical line.
+  const double bw_expected = metric_value(v, "bandwidth_3db_expected_hz");
+  const std::string hz_unit = metric_unit(v, "bandwidth_3db_hz");
   auto plot = [&](const char* title, const char* y_label, const std::vector<double>& measured,
                   const std::vector<double>& expected, Marker marker, bool label_bandwidth) {
     Plot p(title, "frequency (Hz)", y_label);
     p.scales(Scale::kLog, Scale::kLinear);
-    Series e{"closed form of the configured filter", kGuideColor, f, expected, Dash::dashed};
+    Series e{"closed form of the configured filter", kGuideColor, ef, expected, Dash::dashed};
     Series m{"board (measured)", kBoardColor, f, measured, Dash::solid, marker};
     m.line = false;
     p.add(std::move(e)).add(std::move(m));
@@ -679,15 +728,15 @@ std::string frequency_figures(const RunView& v) {
       r.at = bw;
       r.color = kLimitColor;
       r.dash = Dash::long_dash;
-      r.legend = "\u22123 dB frequency";
-      if (label_bandwidth) r.label = fmt::format("\u22123 dB at {}", html::with_unit(bw, metric_unit(v, "bandwidth_3db_hz")));
+      r.legend = "\u22123 dB frequency, measured";
+      if (label_bandwidth) r.label = fmt::format("\u22123 dB at {}", html::with_unit(bw, hz_unit));
       p.add(std::move(r));
     }
     return p;
   };
   std::string o;
   {
-    Plot p = plot("Gain against frequency (stepped sine)", "gain (dB)", gain_db, gain_exp_db, Marker::circle, true);
+    Plot p = plot("Gain against frequency (stepped sine)", "gain (dB)", gain_db, egain_db, Marker::circle, true);
     if (dc > 0) {
       const double level = 20 * std::log10(dc) - 10 * std::log10(2.0);
       Rule r;
@@ -701,11 +750,16 @@ std::string frequency_figures(const RunView& v) {
     o += figure(p.svg(), "");
   }
   {
-    Plot p = plot("Phase against frequency (stepped sine)", "phase (deg)", phase, phase_exp, Marker::square, false);
-    o += figure(p.svg(), fmt::format("Measured gain and phase per burst and the closed form they are judged against "
-                                     "(<code>sine_gain_error_max</code> detail); DC gain {}, bandwidth {}.",
-                                     h(html::with_unit(dc, metric_unit(v, "dc_gain"))),
-                                     h(html::with_unit(bw, metric_unit(v, "bandwidth_3db_hz")))));
+    Plot p = plot("Phase against frequency (stepped sine)", "phase (deg)", phase, ephase, Marker::square, false);
+    std::string caption = fmt::format(
+        "Measured gain and phase per burst (<code>sine_gain_error</code> detail) and the closed form of the configured "
+        "filter they are judged against; DC gain {}; \u22123 dB bandwidth {} measured, {} closed form.",
+        measured_and_expected(v, "dc_gain", "dc_gain_expected"), h(html::with_unit(bw, hz_unit)),
+        h(html::with_unit(bw_expected, hz_unit)));
+    const auto& finding = metric_detail(v, "dc_gain_expected");
+    if (finding.is_object() && finding.contains("finding") && finding["finding"].is_string())
+      caption += " The closed form: " + h(finding["finding"].get<std::string>()) + ".";
+    o += figure(p.svg(), caption);
   }
   return o;
 }
@@ -857,6 +911,15 @@ std::string signoff_section(const RunView& v) {
 
 }  // namespace
 
+bool shows_noise_figures(const RunView& v) {
+  if (!std::isfinite(metric_value(v, "raw_variance"))) return false;
+  const bool judged = std::any_of(v.criteria.begin(), v.criteria.end(), [](const CriterionRecord& c) { return c.group == "noise"; });
+  const bool signals = v.run.segments.is_object() && v.run.segments.contains("signals") &&
+                       v.run.segments["signals"].is_array() && !v.run.segments["signals"].empty();
+  const bool motion = signals || v.metric("tracking_error_rms") || v.metric("dc_gain");
+  return judged || !motion;
+}
+
 std::string render_run_report(const RunView& v, const ReportOptions& options) {
   const std::string word = status_word(v.run.status);
   std::string css_class = word;
@@ -880,14 +943,12 @@ std::string render_run_report(const RunView& v, const ReportOptions& options) {
   o += "<h2 id=\"criteria\">Acceptance criteria</h2>\n" + criteria_section(v);
 
   const std::string unit = v.run.signal_unit.empty() ? std::string("unit not recorded") : v.run.signal_unit;
-  // Each group's figures where the run measured that group: noise figures only for a record
-  // without rate signals (histograms and Allan curves of motion mean nothing).
-  const bool has_signals = v.run.segments.is_object() && v.run.segments.contains("signals") &&
-                           v.run.segments["signals"].is_array() && !v.run.segments["signals"].empty();
-  const bool motion = has_signals || v.metric("tracking_error_rms") || v.metric("dc_gain");
+  // Each group's figures where the run measured that group. The noise figures are of the quiet
+  // scored samples; they are shown when the scenario judges noise, or when the record is all
+  // drift (no motion measured): a motion scenario that does not judge noise gets none.
   std::string figs;
   figs += conformance_figures(v, unit);
-  if (!motion && std::isfinite(metric_value(v, "raw_variance"))) figs += noise_figures(v, unit);
+  if (shows_noise_figures(v)) figs += noise_figures(v, unit);
   figs += dynamics_figures(v, unit);
   figs += health_figures(v);
   if (!figs.empty()) o += "<h2 id=\"figures\">Figures</h2>\n" + figs;

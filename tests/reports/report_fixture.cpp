@@ -133,26 +133,64 @@ std::int64_t dynamics_run(ResultsDb& db) {
   const std::vector<double> ref = df::ReferenceFilter(design.config).run(words);
   const an::DynamicsMeasurement m = an::measure_dynamics(out, baseline, sig);
 
+
   const df::StepFigures fig = df::step_figures(cl);
-  const double dc = df::dc_gain(cl);
-  // The normalised step response over the first second of the step, and the closed form's.
-  const an::Segment& step = sig.segments[2];
-  const std::vector<double> response = an::signal_response(out, baseline);
-  const std::vector<double> expected_step = df::step_response(cl, 100);
-  nlohmann::json measured = nlohmann::json::array(), expected = nlohmann::json::array();
-  for (std::size_t j = 0; j < 100; ++j) {
-    measured.push_back((response[step.begin + j] - m.step.initial) / (m.step.final - m.step.initial));
-    expected.push_back(expected_step[j] / dc);
-  }
-  nlohmann::json points = nlohmann::json::array();
-  double gain_error = 0.0;
-  for (const auto& s : m.sines) {
-    const double g = df::gain(cl, s.frequency_hz), ph = df::phase_rad(cl, s.frequency_hz);
-    gain_error = std::max(gain_error, std::abs(s.gain - g));
-    points.push_back({{"f_hz", s.frequency_hz}, {"gain", s.gain}, {"phase_deg", s.phase_rad * 180 / M_PI},
-                      {"expected_gain", g}, {"expected_phase_deg", ph * 180 / M_PI}, {"periods", s.periods}});
-  }
+  const double dc = df::dc_gain(cl), delay = df::group_delay_low_s(cl);
   const df::Bandwidth bw = df::bandwidth_3db(cl);
+  const std::vector<double> response = an::signal_response(out, baseline);
+  // The shapes phase_score.cpp stores (step_detail, score_closed_form, score_dynamics):
+  // the normalised step response from the sample before the step beside the closed form's,
+  const an::Segment& step = sig.segments[2];
+  const std::size_t n_step = std::min<std::size_t>({step.end - step.begin,
+                                                    static_cast<std::size_t>(2.0 * fig.settling_time_s * rate) + 20, 1000});
+  const std::vector<double> closed = df::step_response(cl, n_step);
+  nlohmann::json t_s = nlohmann::json::array(), measured = nlohmann::json::array(), expected = nlohmann::json::array();
+  for (std::size_t j = 0; j <= n_step; ++j) {
+    t_s.push_back((static_cast<double>(j) - 1.0) / rate);
+    measured.push_back((response[step.begin + j - 1] - m.step.initial) / (m.step.final - m.step.initial));
+    expected.push_back(j == 0 ? 0.0 : closed[j - 1] / dc);
+  }
+  // gain and phase per burst against |H| and arg H,
+  nlohmann::json per = nlohmann::json::array(), grid = nlohmann::json::array();
+  double gain_error = 0.0, phase_error = 0.0;
+  for (const auto& sm : m.sines) {
+    const double g = df::gain(cl, sm.frequency_hz), ph = df::phase_rad(cl, sm.frequency_hz) * 180 / M_PI;
+    const double pe = std::remainder(sm.phase_rad * 180 / M_PI - ph, 360.0);
+    gain_error = std::max(gain_error, std::abs(sm.gain - g));
+    phase_error = std::max(phase_error, std::abs(pe));
+    per.push_back({{"f_hz", sm.frequency_hz}, {"gain", sm.gain}, {"gain_expected", g}, {"gain_error", sm.gain - g},
+                   {"phase_deg", sm.phase_rad * 180 / M_PI}, {"phase_expected_deg", ph}, {"phase_error_deg", pe},
+                   {"periods", sm.periods}, {"samples", sm.samples}});
+    grid.push_back(sm.frequency_hz);
+  }
+  // the closed form's curve over the three decades below Nyquist,
+  nlohmann::json cf = nlohmann::json::array(), cg = nlohmann::json::array(), cp = nlohmann::json::array();
+  for (int i = 0; i <= 60; ++i) {
+    const double hz = 0.5 * rate * std::pow(10.0, -3.0 + 3.0 * i / 60.0);
+    cf.push_back(hz);
+    cg.push_back(df::gain(cl, hz));
+    cp.push_back(df::phase_rad(cl, hz) * 180 / M_PI);
+  }
+  // and (proposed for the score phase: docs/reports.md) the test window's signal, response and
+  // error as min/max per bucket in `dc_gain` detail `trace`.
+  std::size_t first = 0;
+  while (first < sig.rate.size() && sig.rate[first] == 0.0) ++first;
+  const std::size_t n_trace = sig.rate.size() - first, buckets = std::min<std::size_t>(n_trace, 600);
+  nlohmann::json at = nlohmann::json::array(), s0 = at, s1 = at, r0 = at, r1 = at, e0 = at, e1 = at;
+  for (std::size_t bucket = 0; bucket < buckets; ++bucket) {
+    const std::size_t lo = first + bucket * n_trace / buckets, hi = first + (bucket + 1) * n_trace / buckets;
+    double a0 = INFINITY, a1 = -INFINITY, b0 = INFINITY, b1 = -INFINITY, c0 = INFINITY, c1 = -INFINITY;
+    for (std::size_t k = lo; k < hi; ++k) {
+      a0 = std::min(a0, sig.rate[k]), a1 = std::max(a1, sig.rate[k]);
+      b0 = std::min(b0, response[k]), b1 = std::max(b1, response[k]);
+      c0 = std::min(c0, response[k] - sig.rate[k]), c1 = std::max(c1, response[k] - sig.rate[k]);
+    }
+    at.push_back(lo), s0.push_back(a0), s1.push_back(a1), r0.push_back(b0), r1.push_back(b1), e0.push_back(c0),
+        e1.push_back(c1);
+  }
+  const nlohmann::json trace = {{"first_sample", first}, {"samples", n_trace}, {"bucket_first_sample", at},
+                                {"signal_min", s0}, {"signal_max", s1}, {"response_min", r0}, {"response_max", r1},
+                                {"error_min", e0}, {"error_max", e1}};
 
   const auto sc = db.upsert_scenario("dynamics-fixture", "tests/reports/report_fixture.cpp",
                                      "# The dynamics kernels' test signal through the C3x model of the paper filter\n"
@@ -168,21 +206,39 @@ std::int64_t dynamics_run(ResultsDb& db) {
   r.sample_count = static_cast<std::int64_t>(words.size());
   r.signal_unit = "deg/s";
   r.duration_s = 0.25;
-  r.metrics = {
-      metric("dc_gain", m.dc_gain, "1", "dynamics", {{"expected", dc}}),
-      metric("rise_time_s", m.step.rise_time_s, "s", "dynamics",
-             {{"expected", fig.rise_time_s}, {"trace", {{"dt_s", ts}, {"measured", measured}, {"expected", expected}}}}),
-      metric("settling_time_s", m.step.settling_time_s, "s", "dynamics", {{"expected", fig.settling_time_s}}),
-      metric("overshoot", m.step.overshoot, "1", "dynamics", {{"expected", fig.overshoot}}),
-      metric("group_delay_s", m.step.group_delay_s, "s", "dynamics", {{"expected", df::group_delay_low_s(cl)}}),
-      metric("sine_gain_error_max", gain_error, "1", "dynamics", {{"points", points}}),
-      metric("bandwidth_3db_hz", m.bandwidth.hz, "Hz", "dynamics", {{"expected", bw.hz}, {"bracket", "within"}}),
+  auto error = [](double measured, double exp) {
+    return nlohmann::json{{"signed", measured - exp}, {"measured", measured}, {"expected", exp}};
   };
-  r.criteria = {criterion("dc_gain", "dynamics", "within", dc - 1e-3, dc + 1e-3, m.dc_gain, "1"),
-                criterion("rise_time_s", "dynamics", "within", fig.rise_time_s - 0.005, fig.rise_time_s + 0.005,
-                          m.step.rise_time_s, "s"),
-                criterion("sine_gain_error_max", "dynamics", "<=", std::nullopt, 0.01, gain_error, "1"),
-                criterion("bandwidth_3db_hz", "dynamics", "within", bw.hz * 0.98, bw.hz * 1.02, m.bandwidth.hz, "Hz")};
+  r.metrics = {
+      metric("dc_gain", m.dc_gain, "1", "dynamics", {{"constant_rate", plan.constant_rate}, {"expected", dc}, {"trace", trace}}),
+      metric("dc_gain_expected", dc, "1", "dynamics",
+             {{"finding", fmt::format("this filter passes a constant rate at {:.4f} of its value: it under-reads it by "
+                                      "{:.1f} %", dc, 100.0 * (1.0 - dc))}}),
+      metric("dc_gain_error", std::abs(m.dc_gain - dc), "1", "dynamics", error(m.dc_gain, dc)),
+      metric("rise_time_s", m.step.rise_time_s, "s", "dynamics",
+             {{"step", {plan.constant_rate, plan.step_rate}},
+              {"step_response", {{"t_s", t_s}, {"measured", measured}, {"expected", expected},
+                                 {"initial", m.step.initial}, {"final", m.step.final}}}}),
+      metric("rise_time_expected_s", fig.rise_time_s, "s", "dynamics"),
+      metric("rise_time_error_s", std::abs(m.step.rise_time_s - fig.rise_time_s), "s", "dynamics",
+             error(m.step.rise_time_s, fig.rise_time_s)),
+      metric("settling_time_s", m.step.settling_time_s, "s", "dynamics"),
+      metric("settling_time_expected_s", fig.settling_time_s, "s", "dynamics"),
+      metric("overshoot", m.step.overshoot, "1", "dynamics"),
+      metric("overshoot_expected", fig.overshoot, "1", "dynamics"),
+      metric("group_delay_s", m.step.group_delay_s, "s", "dynamics"),
+      metric("group_delay_expected_s", delay, "s", "dynamics"),
+      metric("sine_gain_error", gain_error, "1", "dynamics", {{"frequencies", per}, {"amplitude", plan.sine_amplitude}}),
+      metric("sine_phase_error_deg", phase_error, "deg", "dynamics", {{"frequencies", per.size()}}),
+      metric("bandwidth_3db_hz", m.bandwidth.hz, "Hz", "dynamics", {{"grid_hz", grid}}),
+      metric("bandwidth_3db_expected_hz", bw.hz, "Hz", "dynamics", {{"curve", {{"f_hz", cf}, {"gain", cg}, {"phase_deg", cp}}}}),
+  };
+  r.criteria = {criterion("dc_gain_error", "dynamics", "<=", std::nullopt, 1e-3, std::abs(m.dc_gain - dc), "1"),
+                criterion("rise_time_error_s", "dynamics", "<=", std::nullopt, 0.005,
+                          std::abs(m.step.rise_time_s - fig.rise_time_s), "s"),
+                criterion("sine_gain_error", "dynamics", "<=", std::nullopt, 1e-3, gain_error, "1"),
+                criterion("sine_phase_error_deg", "dynamics", "<=", std::nullopt, 0.5, phase_error, "deg"),
+                criterion("bandwidth_3db_hz", "dynamics", ">=", 1.5, std::nullopt, m.bandwidth.hz, "Hz")};
   // Conformance as the score phase stores it (phase_score.cpp): worst and RMS deviation, the
   // signed mean also in single-precision ULPs of the reference.
   double dev = 0, sq = 0, sum = 0, ulps = 0;

@@ -178,11 +178,24 @@ TEST_F(Reports, EveryShippedScenarioShowsIdentityVerdictAndItsFigures) {
     EXPECT_TRUE(has(html, "Board CPU cycles per sample against the budget"));
     // Table 2 only for the paper reproduction, with why its variance does not match.
     EXPECT_EQ(has(html, "The paper's Table 2 beside the measured figures"), std::string(name) == "paper");
-    const bool motion = std::string(name) == "rate-fidelity";
-    EXPECT_EQ(has(html, "Allan deviation (overlapping"), !motion);
-    EXPECT_EQ(has(html, "Histogram of the raw input"), !motion);
-    EXPECT_EQ(has(html, "Tracking error: response"), motion);
-    EXPECT_EQ(has(html, "Rate signal and the board&#39;s response"), motion);
+    // Noise figures where the scenario judges noise or the record is all drift; the tracking
+    // figures where the run stored a trace of its motion.
+    const bool noise = rig::reports::shows_noise_figures(v);
+    EXPECT_EQ(noise, std::any_of(v.criteria.begin(), v.criteria.end(), [](const CriterionRecord& c) { return c.group == "noise"; }) ||
+                         (!v.metric("dc_gain") && !v.metric("tracking_error_rms")));
+    EXPECT_EQ(has(html, "Allan deviation (overlapping"), noise);
+    EXPECT_EQ(has(html, "Histogram of the raw input"), noise);
+    const bool traced = std::any_of(v.metrics.begin(), v.metrics.end(), [](const Metric& m) {
+      return (m.name == "dc_gain" || m.name == "tracking_error_rms") && m.detail.is_object() && m.detail.contains("trace");
+    });
+    EXPECT_EQ(has(html, "Tracking error: response"), traced);
+    EXPECT_EQ(has(html, "Rate signal and the board&#39;s response"), traced);
+    if (std::string(name) == "paper") {
+      EXPECT_TRUE(noise);
+    }
+    if (std::string(name) == "rate-fidelity") {  // its motion's tracking error is drawn
+      EXPECT_TRUE(traced);
+    }
   }
 }
 
@@ -283,8 +296,13 @@ TEST_F(Reports, DynamicRunShowsStepGainPhaseAndTheMinus3dBPoint) {
   expect_every_plot_draws(html, 5, "dynamics");
   for (const char* s : {"Step response, normalised", "Gain against frequency", "Phase against frequency",
                         "\u22123 dB at ", "\u22123 dB below the DC gain", "closed form of the configured filter",
-                        "<code>rise_time_s</code>", "<code>bandwidth_3db_hz</code>"})
+                        "<code>rise_time_s</code>", "<code>bandwidth_3db_hz</code>", "Tracking error: response",
+                        "The closed form: this filter passes a constant rate at 0.8213 of its value: it under-reads it by 17.9 %"})
     EXPECT_TRUE(has(html, s)) << s;
+  // The measured figures beside the closed form's, from the stored *_expected metrics.
+  EXPECT_TRUE(has(html, fmt::format("<code>rise_time_s</code> {} / {}",
+                                    rig::reports::html::with_unit(v.metric("rise_time_s")->value, "s"),
+                                    rig::reports::html::with_unit(v.metric("rise_time_expected_s")->value, "s"))));
   EXPECT_TRUE(has(html, fmt::format("\u22123 dB at {}", rig::reports::html::with_unit(v.metric("bandwidth_3db_hz")->value, "Hz"))));
   EXPECT_FALSE(has(html, "Histogram of the raw input"));
   EXPECT_FALSE(has(html, "Allan deviation (overlapping"));
