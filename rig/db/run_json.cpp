@@ -15,6 +15,8 @@ std::string fw_version_string(std::uint32_t fw_version) {
   return fmt::format("{}.{}", fw_version >> 16, fw_version & 0xFFFFu);
 }
 
+std::string board_id_string(std::uint32_t board_id) { return fmt::format("0x{:X}", board_id); }
+
 nlohmann::json metric_to_json(const Metric& m) {
   nlohmann::json j;
   j["name"] = m.name;
@@ -39,6 +41,7 @@ nlohmann::json criterion_to_json(const CriterionRecord& c) {
   j["pass"] = c.pass;
   j["keys"] = c.keys;
   j["origin"] = c.origin;
+  j["marginal_band"] = c.marginal_band;
   return j;
 }
 
@@ -81,6 +84,7 @@ nlohmann::json run_to_json(const RunRecord& r, std::span<const Metric> metrics,
   j["failed_phase"] = text_or_null(r.failed_phase);
   j["error_kind"] = text_or_null(r.error_kind);
   j["recorded_schema"] = r.recorded_schema;
+  j["duration_s"] = r.duration_s ? nlohmann::json(*r.duration_s) : nlohmann::json(nullptr);
   nlohmann::json cs = nlohmann::json::array();
   for (const auto& c : criteria) cs.push_back(criterion_to_json(c));
   j["criteria"] = std::move(cs);
