@@ -55,11 +55,12 @@ std::vector<MetricDef> build_registry() {
   add({"truth_mean_error", G::noise, U::signal, S::quiet,
        "synthesized sources: abs(mean(filtered - truth)), truth = the true bias + trend + rate signal",
        "the synthesis knows the truth exactly; the drift realisation's own mean counts as error",
-       {{"truth_mean_error_max", B::upper}}, 0.1});
+       {{"truth_mean_error_max", B::upper}}, 0.1, true, Needs::truth});
   add({"raw_truth_rms_error", G::noise, U::signal, S::quiet, "synthesized sources: RMS(raw - truth), the drift the input carries",
-       "truth as `truth_mean_error`", {}});
+       "truth as `truth_mean_error`", {}, 0.0, true, Needs::truth});
   add({"filtered_truth_rms_error", G::noise, U::signal, S::quiet,
-       "synthesized sources: RMS(filtered - truth), the drift left in the output", "truth as `truth_mean_error`", {}});
+       "synthesized sources: RMS(filtered - truth), the drift left in the output", "truth as `truth_mean_error`", {}, 0.0,
+       true, Needs::truth});
 
   // ---- model: what the calibration segment gave ----
   add({"calibration_bias", G::model, U::signal, S::calibration,
@@ -67,7 +68,7 @@ std::vector<MetricDef> build_registry() {
        "c0 of the polynomial trend fitted to the calibration segment (mean and F-tested trend, docs/analysis.md)", {}});
   add({"calibration_bias_error", G::model, U::signal, S::calibration,
        "synthesized sources: abs(`calibration_bias` - the true bias)", "the synthesis spec's bias is the truth",
-       {{"calibration_bias_error_max", B::upper}}, 0.1});
+       {{"calibration_bias_error_max", B::upper}}, 0.1, true, Needs::truth});
   add({"trend_degree", G::model, U::one, S::calibration, "degree of the polynomial trend removed",
        "sequential F-test (docs/analysis.md); detail: coefficients (u, u/s, u/s^2), method", {}});
   add({"filter_q", G::model, U::signal_squared, S::calibration, "Q (= sigma_a^2) the filter was configured with",
@@ -76,7 +77,12 @@ std::vector<MetricDef> build_registry() {
        "the scenario's rule (ratio x Q, a value, or the model's one-step residual variance); detail: the rule", {}});
   add({"model_loglik", G::model, U::nats, S::calibration, "exact log-likelihood of the fitted model",
        "when the scenario fits its model (`model = \"fit\"`): exact ML on the detrended calibration segment; "
-       "detail: name, ar, ma, sigma2",
+       "detail: name, ar, ma, sigma2, standard errors, converged, Newton decrement, ridge note",
+       {}});
+  add({"fit_fallback", G::model, U::one, S::calibration,
+       "1 when the stated order (`fit`) did not converge or was refused and `fit_fallback` chose the model, else 0",
+       "when the scenario fits its model: detail `stated`, `used`, `rule`, `reason`, and each candidate order "
+       "(converged, loglik, BIC, residual variance, why not)",
        {}});
 
   // ---- conformance: the board against the host's models of it, every sample ----
@@ -99,13 +105,13 @@ std::vector<MetricDef> build_registry() {
   add({"tracking_error_rms", G::dynamics, U::signal, S::signal,
        "RMS(response - signal), response = filtered - (calibration bias + trend)",
        "from the first non-zero signal sample of the scored segment; drift residue counts as error",
-       {{"tracking_error_max", B::upper}}, 0.1});
+       {{"tracking_error_max", B::upper}}, 0.1, true, Needs::rate_signal});
   add({"tracking_delay_s", G::dynamics, U::seconds, S::signal,
        "lag (0..5 s) maximising the cross-covariance of the response with the signal",
-       "searched in whole samples", {{"tracking_delay_max_s", B::upper}}, 0.1});
+       "searched in whole samples", {{"tracking_delay_max_s", B::upper}}, 0.1, true, Needs::rate_signal});
   add({"tracking_gain", G::dynamics, U::one, S::signal,
        "least-squares gain of the response on the signal delayed by `tracking_delay_s`", "sum(x y) / sum(x x)",
-       {{"tracking_gain_min", B::lower}, {"tracking_gain_max", B::upper}}, 0.1});
+       {{"tracking_gain_min", B::lower}, {"tracking_gain_max", B::upper}}, 0.1, true, Needs::rate_signal});
 
   // ---- health: the board's own figures during the stream ----
   add({"cycles_per_sample", G::health, U::cycles, S::stream, "board CPU cycles per sample, mean over the batches",
@@ -187,6 +193,15 @@ std::string_view to_string(Segment s) noexcept {
     case S::quiet: return "quiet scored";
     case S::signal: return "scored, signals";
     case S::stream: return "stream";
+  }
+  return "?";
+}
+
+std::string_view to_string(Needs n) noexcept {
+  switch (n) {
+    case Needs::nothing: return "";
+    case Needs::truth: return "a synthesized source (the truth)";
+    case Needs::rate_signal: return "a rate signal";
   }
   return "?";
 }

@@ -63,6 +63,12 @@ struct AcceptanceKey {
   Bound bound;
 };
 
+// What a metric needs from the scenario to be measured at all. The scenario loader refuses a
+// criterion on a metric the scenario cannot produce (a truth-based figure on a replayed record,
+// where no truth exists; a tracking figure with no rate signal), so no criterion is bound to fail.
+enum class Needs { nothing, truth, rate_signal };
+std::string_view to_string(Needs n) noexcept;  // "", "a synthesized source (the truth)", "a rate signal"
+
 struct MetricDef {
   std::string_view name;
   MetricGroup group;
@@ -75,6 +81,7 @@ struct MetricDef {
   // `within`) is reported "marginal". 0: none (exact criteria such as counts of zero).
   double marginal_fraction = 0.0;
   bool limit_non_negative = true;  // the scenario's limit must be >= 0
+  Needs needs = Needs::nothing;
   bool judged() const noexcept { return !keys.empty(); }
 };
 

@@ -6,12 +6,14 @@
 #include <cctype>
 #include <cmath>
 #include <fstream>
+#include <regex>
 #include <set>
 #include <sstream>
 
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include "rig/analysis/detrend.hpp"
 #include "rig/db/results_db.hpp"
 #include "rig/support/errors.hpp"
 #include "rig/support/sha256.hpp"
@@ -234,6 +236,91 @@ SignalSpec read_signal(TableReader& r) {
   return s;
 }
 
+// ---- the fitted model's order and its fallback; the calibration's trend; what criteria need ----
+
+// "ARMA(p,q)", "AR(p)" or "MA(q)" within the fitter's orders (p <= 4, q <= 2, p + q >= 1).
+std::optional<rig::analysis::ArmaOrder> parse_fit_order(const std::string& text) {
+  static const std::regex arma(R"(ARMA\((\d),(\d)\))"), ar(R"(AR\((\d)\))"), ma(R"(MA\((\d)\))");
+  std::smatch m;
+  rig::analysis::ArmaOrder o;
+  if (std::regex_match(text, m, arma)) o = {std::stoi(m[1]), std::stoi(m[2])};
+  else if (std::regex_match(text, m, ar)) o = {std::stoi(m[1]), 0};
+  else if (std::regex_match(text, m, ma)) o = {0, std::stoi(m[1])};
+  else return std::nullopt;
+  if (o.p > rig::analysis::kMaxArOrder || o.q > rig::analysis::kMaxMaOrder || o.p + o.q < 1) return std::nullopt;
+  return o;
+}
+
+std::string fit_order_expected() {
+  return fmt::format("an order like \"ARMA(2,1)\", \"AR(2)\" or \"MA(1)\" with p <= {}, q <= {}, p + q >= 1",
+                     rig::analysis::kMaxArOrder, rig::analysis::kMaxMaOrder);
+}
+
+// [filter] fit (validated here, at load), fit_fallback and fit_candidates. Called by read_filter
+// once `model` is known.
+void read_fit_choice(TableReader& r, FilterSpec& f) {
+  auto order = parse_fit_order(f.fit);
+  if (!order) r.fail(r.find("fit"), "fit", fmt::format("expected {}, got \"{}\"", fit_order_expected(), f.fit));
+  f.fit_order = *order;
+  f.fit_fallback = r.one_of("fit_fallback", "error", {"error", "bic", "paper_rule"});
+  if (r.find("fit_fallback") && f.model != "fit")
+    r.fail(r.find("fit_fallback"), "fit_fallback",
+           fmt::format("only used with model = \"fit\" (model is \"{}\": nothing is fitted)", f.model));
+  if (const toml::array* cands = r.array("fit_candidates")) {
+    if (f.fit_fallback == "error")
+      r.fail(r.find("fit_candidates"), "fit_candidates",
+             "only used with fit_fallback = \"bic\" or \"paper_rule\" (with \"error\" no other order is fitted)");
+    for (const auto& c : *cands) {
+      auto o = c.is_string() ? parse_fit_order(c.as_string()->get()) : std::nullopt;
+      if (!o) r.fail(&c, "fit_candidates", fmt::format("expected an array of orders: each {}", fit_order_expected()));
+      const std::string name = c.as_string()->get();
+      if (std::find(f.fit_candidates.begin(), f.fit_candidates.end(), name) != f.fit_candidates.end())
+        r.fail(&c, "fit_candidates", fmt::format("\"{}\" is listed twice", name));
+      f.fit_candidates.push_back(name);
+      f.fit_candidate_orders.push_back(*o);
+    }
+    if (f.fit_candidates.empty()) r.fail(r.find("fit_candidates"), "fit_candidates", "must name at least one order");
+  } else if (f.fit_fallback != "error") {
+    for (const auto& o : rig::analysis::paper_model_orders()) {
+      f.fit_candidate_orders.push_back(o);
+      f.fit_candidates.push_back(o.q == 0 ? fmt::format("AR({})", o.p)
+                                 : o.p == 0 ? fmt::format("MA({})", o.q) : fmt::format("ARMA({},{})", o.p, o.q));
+    }
+  }
+}
+
+// [calibration] trend_degree: 0, 1 or 2; absent, the paper's F-test picks it.
+std::optional<int> read_trend_degree(TableReader& r) {
+  if (!r.find("trend_degree")) return std::nullopt;
+  const auto d = r.integer_at_least("trend_degree", 0, 0);
+  if (d > rig::analysis::kMaxTrendDegree)
+    r.fail(r.find("trend_degree"), "trend_degree",
+           fmt::format("must be 0 (the mean), 1 or 2, got {} (absent: the F-test picks it)", d));
+  return static_cast<int>(d);
+}
+
+// A criterion on a metric the scenario cannot produce would only ever fail: the registry says what
+// each metric needs (Needs), and a scenario without it is refused here, naming the key.
+void check_criteria_needs(const Scenario& s) {
+  const bool replay = s.source.kind == SourceSpec::Kind::Replay;
+  const bool rate_signal = !s.signals.empty();
+  for (const auto& c : s.acceptance) {
+    const MetricDef* m = find_metric(c.metric);
+    if (!m) continue;
+    const std::string key = "acceptance." + c.keys.front();
+    if (m->needs == Needs::truth && replay)
+      throw InputError(s.file.string(), static_cast<std::size_t>(c.line), key,
+                       fmt::format("{} needs {}: a replayed record has no truth to compare with. On a real record "
+                                   "judge the scored segment against the calibration's estimate instead "
+                                   "(mean_shift_max, mean_shift_sigma_max, variance_reduction_min)",
+                                   c.metric, to_string(m->needs)));
+    if (m->needs == Needs::rate_signal && !rate_signal)
+      throw InputError(s.file.string(), static_cast<std::size_t>(c.line), key,
+                       fmt::format("{} needs {} and the scenario adds none ([[signals]]): it could never be measured",
+                                   c.metric, to_string(m->needs)));
+  }
+}
+
 FilterSpec read_filter(TableReader& r, const fs::path& file, const fs::path& shared_dir) {
   FilterSpec f;
   std::string form = r.one_of("form", "", {"paper", "arma", "steady"});
@@ -273,6 +360,7 @@ FilterSpec read_filter(TableReader& r, const fs::path& file, const fs::path& sha
   f.r_value = r_value.value_or(0.0);
   f.r_over_q = r_over_q.value_or(0.0);
   f.p0 = r.positive("p0", 1.0);
+  read_fit_choice(r, f);
   r.reject_unknown();
   return f;
 }
@@ -321,6 +409,7 @@ LinkSpec read_link(TableReader& r, const fs::path& file) {
 CalibrationSpec read_calibration(TableReader& r) {
   CalibrationSpec c;
   c.line = 0;
+  c.trend_degree = read_trend_degree(r);
   const char* given = nullptr;
   for (const char* key : {"fraction", "seconds", "samples"}) {
     if (!r.find(key)) continue;
@@ -416,6 +505,57 @@ std::string limit_text(const Criterion& c) {
                                 has_upper ? std::optional(c.upper) : std::nullopt);
 }
 
+namespace {
+// A TOML basic string: quotes, backslashes and control characters escaped, so the comment block
+// stays one line per key whatever the path holds.
+std::string toml_quoted(const std::string& v) {
+  std::string o = "\"";
+  for (char c : v) {
+    const auto u = static_cast<unsigned char>(c);
+    if (c == '"' || c == '\\') o += '\\', o += c;
+    else if (u < 0x20 || u == 0x7f) o += fmt::format("\\u{:04X}", u);
+    else o += c;
+  }
+  return o + "\"";
+}
+}  // namespace
+
+void apply_replay_override(Scenario& s, const ReplayOverride& o) {
+  if (o.empty()) return;
+  auto refuse = [&](const char* flag, const std::string& why) {
+    throw InputError(s.file.string(), std::nullopt, flag, why);
+  };
+  const char* first = o.record ? "--record" : o.column ? "--column" : o.rate_hz ? "--rate" : "--samples";
+  if (s.source.kind != SourceSpec::Kind::Replay)
+    refuse(first, fmt::format("scenario \"{}\" synthesizes its source ([source] kind = \"synth\"): --record, --column, "
+                              "--rate and --samples replace a replay scenario's record only",
+                              s.name));
+  std::string block = "\n# ---- rig run: command-line overrides of [source] (the run used these) ----\n";
+  if (o.record) {
+    if (o.record->empty()) refuse("--record", "expected a record file");
+    s.source.file = fs::absolute(*o.record).lexically_normal();  // relative to the current directory
+    block += fmt::format("# file = {}  # --record\n", toml_quoted(s.source.file.string()));
+  }
+  if (o.column) {
+    if (o.column->empty()) refuse("--column", "expected a column index or header name");
+    s.source.column = *o.column;
+    block += fmt::format("# column = {}  # --column\n", toml_quoted(*o.column));
+  }
+  if (o.rate_hz) {
+    if (!(*o.rate_hz > 0) || !std::isfinite(*o.rate_hz)) refuse("--rate", fmt::format("must be > 0 Hz, got {}", *o.rate_hz));
+    s.source.rate_hz = *o.rate_hz;
+    block += fmt::format("# rate_hz = {}  # --rate\n", *o.rate_hz);
+  }
+  if (o.samples) {
+    if (*o.samples < 1) refuse("--samples", "must be >= 1");
+    s.source.samples = *o.samples;
+    block += fmt::format("# samples = {}  # --samples\n", *o.samples);
+  }
+  if (!s.content.empty() && s.content.back() != '\n') s.content += '\n';
+  s.content += block;
+  s.sha256 = sha256_hex(s.content);
+}
+
 Scenario parse_scenario(const std::string& text, const fs::path& file, const fs::path& shared_dir) {
   toml::table root;
   try {
@@ -473,6 +613,7 @@ Scenario parse_scenario(const std::string& text, const fs::path& file, const fs:
   ar.reject_unknown();
   if (s.acceptance.empty()) ar.fail(nullptr, "acceptance", "states no criterion");
   r.reject_unknown();
+  check_criteria_needs(s);
   return s;
 }
 

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "rig/analysis/arma.hpp"
 #include "rig/core/metric_registry.hpp"
 
 namespace rig::core {
@@ -50,6 +51,9 @@ struct CalibrationSpec {
   Rule rule = Rule::Fraction;
   double value = 0.2;                 // fraction of the record, seconds, or samples
   int line = 0;
+  // The trend removed before the fit (and added back by the board): unset, the paper's F-tested
+  // degree; else this degree (0: the mean only, for a gyro at rest whose bias wanders).
+  std::optional<int> trend_degree;
 };
 
 struct ScoringSpec {
@@ -63,6 +67,13 @@ struct FilterSpec {
   Form form = Form::Paper;
   std::string model = "fit";          // "fit" (fit the source), "paper", or a model file
   std::string fit = "ARMA(2,1)";      // order fitted when model = "fit"
+  rig::analysis::ArmaOrder fit_order{2, 1};  // `fit`, parsed
+  // When `fit` does not converge (or the fitter refuses it): "error" (the run errors in its
+  // calibrate phase), "bic" (the smallest BIC among the candidates that converged) or
+  // "paper_rule" (the paper's rule among them: the smallest residual variance).
+  std::string fit_fallback = "error";
+  std::vector<std::string> fit_candidates;       // names as written ("AR(2)"); default: the paper's orders
+  std::vector<rig::analysis::ArmaOrder> fit_candidate_orders;
   // Q = sigma_a^2: "model" takes the model's innovation variance, else q_value.
   std::string q_rule = "model";
   double q_value = 0.0;
@@ -110,7 +121,8 @@ struct Scenario {
   std::string name;
   std::string purpose;
   std::filesystem::path file;         // the file it came from
-  std::string content;                // the file's exact text (stored with every run)
+  std::string content;                // the file's exact text (stored with every run); command-line
+                                      // overrides (apply_replay_override) add a trailing comment block
   std::string sha256;                 // of content
   SourceSpec source;
   std::vector<SignalSpec> signals;
@@ -121,6 +133,22 @@ struct Scenario {
   std::vector<Criterion> acceptance;  // in the order the file states them
   std::vector<std::string> notes;     // "file:line: key: ..." for retired keys; printed, not fatal
 };
+
+// `rig run --record FILE --column NAME --rate HZ --samples N`: a replay scenario's [source] from
+// the command line. A relative `record` is relative to the current directory (a scenario's own
+// `file` key is relative to the scenario's folder).
+struct ReplayOverride {
+  std::optional<std::filesystem::path> record;
+  std::optional<std::string> column;
+  std::optional<double> rate_hz;
+  std::optional<std::size_t> samples;
+  bool empty() const { return !record && !column && !rate_hz && !samples; }
+};
+// Applies `o` to a replay scenario and appends a comment block naming each override to the
+// stored content (so the stored run says which record was replayed; sha256 follows). Throws
+// rig::InputError naming the scenario file and the flag for a synthesized scenario, a rate <= 0
+// or samples < 1.
+void apply_replay_override(Scenario& scenario, const ReplayOverride& o);
 
 // Loads and validates one scenario file. Throws rig::InputError (file, line, key, reason).
 // `shared_dir` replaces a leading "$SHARED/" in replay paths.

@@ -57,7 +57,7 @@ TEST(Scenario, ShippedScenariosAllLoad) {
     EXPECT_EQ(s.sha256.size(), 64u);
     ++count;
   }
-  EXPECT_EQ(count, 5);
+  EXPECT_EQ(count, 6);
 }
 
 TEST(Scenario, PaperScenarioStatesThePapersCriteria) {
@@ -141,7 +141,8 @@ TEST(Scenario, SharedPrefixResolvesReplayPath) {
 }
 
 TEST(Scenario, TwoSidedLimitsAreOneWithinCriterion) {
-  Scenario s = parse_scenario(with("variance_reduction_min = 2.0", "tracking_gain_max = 1.1\ntracking_gain_min = 0.995"),
+  const std::string signal = "[[signals]]\nkind = \"step\"\nstart_s = 5.0\namplitude = 1.0\n";  // tracking needs one
+  Scenario s = parse_scenario(with("variance_reduction_min = 2.0", "tracking_gain_max = 1.1\ntracking_gain_min = 0.995") + signal,
                               "t.toml");
   ASSERT_EQ(s.acceptance.size(), 1u);
   const auto& c = s.acceptance[0];
@@ -151,7 +152,7 @@ TEST(Scenario, TwoSidedLimitsAreOneWithinCriterion) {
   EXPECT_DOUBLE_EQ(c.upper, 1.1);
   EXPECT_EQ(c.keys, (std::vector<std::string>{"tracking_gain_min", "tracking_gain_max"}));
   EXPECT_EQ(rig::core::limit_text(c), "within [0.995, 1.1]");
-  expect_error(with("variance_reduction_min = 2.0", "tracking_gain_min = 1.2\ntracking_gain_max = 1.1"),
+  expect_error(with("variance_reduction_min = 2.0", "tracking_gain_min = 1.2\ntracking_gain_max = 1.1") + signal,
                {"acceptance.tracking_gain_max", "below the lower limit 1.2"});
 }
 
@@ -165,7 +166,10 @@ TEST(Scenario, EqualityCriterionStandsAlone) {
 TEST(Scenario, EveryRegistryKeyLoadsAndNoOtherDoes) {
   for (const auto& m : rig::core::metric_registry())
     for (const auto& k : m.keys) {
-      Scenario s = parse_scenario(with("variance_reduction_min = 2.0", std::string(k.key) + " = 1"), "t.toml");
+      const std::string signal = m.needs == rig::core::Needs::rate_signal  // what the metric needs (registry)
+                                     ? "[[signals]]\nkind = \"step\"\nstart_s = 5.0\namplitude = 1.0\n"
+                                     : "";
+      Scenario s = parse_scenario(with("variance_reduction_min = 2.0", std::string(k.key) + " = 1") + signal, "t.toml");
       ASSERT_EQ(s.acceptance.size(), 1u) << k.key;
       EXPECT_EQ(s.acceptance[0].metric, m.name) << k.key;
     }
