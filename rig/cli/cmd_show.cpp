@@ -10,6 +10,7 @@
 
 #include "rig/cli/command.hpp"
 #include "rig/cli/db_commands.hpp"
+#include "rig/core/phases.hpp"
 #include "rig/db/results_db.hpp"
 #include "rig/db/run_json.hpp"
 #include "rig/support/errors.hpp"
@@ -63,6 +64,7 @@ int show(const ShowOpts& o) {
   fmt::print("  samples      {}\n", run.sample_count);
   fmt::print("  signal unit  {}\n", run.signal_unit.empty() ? "-" : run.signal_unit);
   fmt::print("  held out     {}\n", segments_text(run.segments));
+  if (const std::string model = rig::core::model_summary(metrics); !model.empty()) fmt::print("  model        {}\n", model);
   if (!run.failed_phase.empty())
     fmt::print("  failed phase {}{}\n", run.failed_phase, run.error_kind.empty() ? "" : " (error kind " + run.error_kind + ")");
   if (run.recorded_schema > 0 && run.recorded_schema < 3)

@@ -220,9 +220,7 @@ void score_model(const ScoreInput& in, MetricSheet& sheet) {
   sheet.add("trend_degree", cal.trend.degree, {{"coefficients", cal.trend.coefficients}, {"method", cal.trend.method}});
   sheet.add("filter_q", in.plan.model.sigma2, {{"model", cal.model_source}});
   sheet.add("filter_r", in.plan.model.r, {{"rule", in.scenario.filter.r_rule}});
-  if (cal.fit)
-    sheet.add("model_loglik", cal.fit->loglik,
-              {{"name", cal.fit->name()}, {"ar", cal.fit->ar}, {"ma", cal.fit->ma}, {"sigma2", cal.fit->sigma2}});
+  add_fit_metrics(cal, sheet);  // model_loglik, fit_fallback (phase_calibrate.cpp)
 }
 
 // The rate signals on the scored segment: response = output - (the calibration's bias + trend).

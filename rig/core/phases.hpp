@@ -16,10 +16,12 @@
 // (source, calibrate, plan, score): they are tested without one.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <memory>
 #include <optional>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -99,6 +101,26 @@ struct Segments {
   nlohmann::json to_json(double rate_hz, std::size_t settle) const;
 };
 
+// How the drift model was chosen when the scenario fits it (model = "fit"): the stated order, or,
+// when it did not converge (or the fitter refused it), the best converged candidate by the
+// scenario's fit_fallback rule. Stored with the run (metric fit_fallback's detail).
+struct ModelChoice {
+  struct Candidate {
+    std::string order;             // "AR(2)", ...
+    bool converged = false;
+    double loglik = NAN, bic = NAN, residual_variance = NAN;  // NaN when refused
+    std::string why;               // why it cannot be used: not converged (Newton decrement), or refused
+  };
+  std::string stated;              // filter.fit
+  std::string rule;                // filter.fit_fallback: "error", "bic" or "paper_rule"
+  std::string used;                // the order the filter uses
+  bool fallback = false;           // used != stated
+  std::string reason;              // why the stated order was not used; empty when it was
+  Candidate stated_fit;            // the stated order's own result
+  std::vector<Candidate> candidates;  // the fallback's candidates, in the scenario's order
+  nlohmann::json to_json() const;
+};
+
 struct Calibration {
   Segments segments;
   rig::analysis::TrendFit trend;          // fitted on the calibration segment, t from sample 0
@@ -107,11 +129,23 @@ struct Calibration {
   std::optional<double> residual_variance;  // one-step error variance, when known
   std::string model_source;               // "fit ARMA(2,1)", "paper", or the model file
   std::optional<rig::analysis::ArmaFit> fit;
+  std::optional<ModelChoice> choice;      // model = "fit": how the fitted order was chosen
   double trend_at(double t_s) const;      // bias + trend at time t (what the board removes)
 };
 // Throws PhaseError(calibrate) for a split that leaves too little on either side, or a rate
 // signal inside the calibration segment (the calibration must see the gyro at rest).
 Calibration calibrate_phase(const Scenario& scenario, const SourceRecord& source);
+
+// The model metrics of the calibration (model_loglik, fit_fallback) when the scenario fits its
+// model; the score phase calls it.
+class MetricSheet;
+void add_fit_metrics(const Calibration& calibration, MetricSheet& sheet);
+
+// One line naming the drift model a run's filter used, from its stored metrics (model_loglik,
+// fit_fallback, filter_q): the order, its coefficients, and the fallback when one happened, e.g.
+// "ARMA(1,1) phi = (0.1056), theta = (0.0742), sigma2 = 0.1178; fallback (bic): ARMA(2,1) did not
+// converge ...". Empty when the metrics say nothing about the model. For the console and `rig show`.
+std::string model_summary(std::span<const rig::db::Metric> metrics);
 
 // Smallest calibration and scored segments a run accepts.
 inline constexpr std::size_t kMinCalibrationSamples = 200;

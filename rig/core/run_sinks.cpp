@@ -150,6 +150,7 @@ std::string verdict_text(const RunOutcome& o) {
                               o.samples, o.duration_s, o.board.empty() ? "" : ", ", o.board);
   for (const auto& n : o.notes) t += fmt::format("  note: {}\n", n);
   t += segments_text(o.segments);
+  if (const std::string model = model_summary(o.metrics); !model.empty()) t += fmt::format("  model:   {}\n", model);
   if (!o.criteria.empty()) {
     t += fmt::format("  {:<27} {:>12}  {:<12} {:<24} {:<22} {}\n", "criterion", "value", "unit", "95% interval", "limit",
                      "verdict");
