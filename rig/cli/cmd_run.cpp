@@ -40,6 +40,18 @@ struct RunOpts {
   std::string operator_name;
   std::string emulator;
   std::string shared_dir;
+  // --record/--column/--rate/--samples (issue #11): a replay scenario's [source] from the command line.
+  std::string record, column;
+  double rate_hz = 0;
+  std::size_t samples = 0;
+  rig::core::ReplayOverride replay_override() const {
+    rig::core::ReplayOverride r;
+    if (!record.empty()) r.record = record;
+    if (!column.empty()) r.column = column;
+    if (rate_hz != 0) r.rate_hz = rate_hz;
+    if (samples != 0) r.samples = samples;
+    return r;
+  }
 };
 
 // One progress line on a terminal: samples done, rate, ETA. Nothing when stderr is not a tty.
@@ -68,7 +80,10 @@ int run_command(const RunOpts& o) {
   std::vector<std::filesystem::path> args(o.scenarios.begin(), o.scenarios.end());
   auto files = rig::core::expand_scenario_paths(args);
   std::vector<rig::core::Scenario> scenarios;
-  for (const auto& f : files) scenarios.push_back(rig::core::load_scenario(f, o.shared_dir));  // all valid before any runs
+  for (const auto& f : files) {  // all valid before any runs
+    scenarios.push_back(rig::core::load_scenario(f, o.shared_dir));
+    rig::core::apply_replay_override(scenarios.back(), o.replay_override());
+  }
 
   rig::core::RunOptions ro;
   if (!o.port.empty()) ro.port = o.port;
@@ -157,6 +172,13 @@ const bool registered = rig::cli::register_command(
        sub.add_option("--operator", o->operator_name, "Who ran it (default: $USER)");
        sub.add_option("--emulator", o->emulator, "vc33-emu executable (default: $RIG_EMULATOR, else next to rig)");
        sub.add_option("--shared", o->shared_dir, "Folder that $SHARED/ in replay paths means (default ../shared)");
+       // A replay scenario's record from the command line (refused for a synthesized scenario).
+       sub.add_option("--record", o->record, "Replay this record instead of the scenario's [source] file (relative to "
+                                             "the current directory)");
+       sub.add_option("--column", o->column, "CSV value column of the record: header name or 0-based index");
+       sub.add_option("--rate", o->rate_hz, "Sample rate of the record, Hz (needed without a time column)")
+           ->check(CLI::PositiveNumber);
+       sub.add_option("--samples", o->samples, "Replay at most this many samples of the record")->check(CLI::PositiveNumber);
        return [o] { return run_command(*o); };
      }});
 
