@@ -71,12 +71,6 @@ Segments split(const Scenario& sc, std::size_t n, double rate_hz) {
   return seg;
 }
 
-std::string order_name(an::ArmaOrder o) {
-  if (o.q == 0) return fmt::format("AR({})", o.p);
-  if (o.p == 0) return fmt::format("MA({})", o.q);
-  return fmt::format("ARMA({},{})", o.p, o.q);
-}
-
 // Why a fit did not converge, in the fitter's own terms: "(Newton decrement ..., tolerance ...)".
 std::string not_converged_text(const an::ArmaFit& fit) {
   const bool hessian_ok = std::none_of(fit.ar_se.begin(), fit.ar_se.end(), [](double v) { return std::isnan(v); }) &&
@@ -153,7 +147,7 @@ void fit_model(const Scenario& sc, std::span<const double> residual, Calibration
   std::vector<an::ArmaFit> converged;
   std::vector<std::size_t> index;  // converged[j] is candidate index[j]
   for (std::size_t i = 0; i < fits.size(); ++i) {
-    const std::string order = order_name(f.fit_candidate_orders[i]);
+    const std::string order = arma_order_name(f.fit_candidate_orders[i]);
     ModelChoice::Candidate c;
     c.order = order;
     c.why = refused[i];

@@ -283,8 +283,7 @@ void read_fit_choice(TableReader& r, FilterSpec& f) {
   } else if (f.fit_fallback != "error") {
     for (const auto& o : rig::analysis::paper_model_orders()) {
       f.fit_candidate_orders.push_back(o);
-      f.fit_candidates.push_back(o.q == 0 ? fmt::format("AR({})", o.p)
-                                 : o.p == 0 ? fmt::format("MA({})", o.q) : fmt::format("ARMA({},{})", o.p, o.q));
+      f.fit_candidates.push_back(arma_order_name(o));
     }
   }
 }
@@ -498,6 +497,12 @@ std::vector<Criterion> read_acceptance(TableReader& ar, std::vector<std::string>
 }
 
 }  // namespace
+
+std::string arma_order_name(rig::analysis::ArmaOrder o) {
+  if (o.q == 0) return fmt::format("AR({})", o.p);
+  if (o.p == 0) return fmt::format("MA({})", o.q);
+  return fmt::format("ARMA({},{})", o.p, o.q);
+}
 
 std::string limit_text(const Criterion& c) {
   const bool has_lower = c.comparator != Comparator::at_most, has_upper = c.comparator != Comparator::at_least;

@@ -160,6 +160,9 @@ Scenario parse_scenario(const std::string& text, const std::filesystem::path& fi
 // Scenario files under a directory (*.toml, sorted by name; not recursive), or the file itself.
 std::vector<std::filesystem::path> expand_scenario_paths(const std::vector<std::filesystem::path>& args);
 
+// "AR(p)", "MA(q)" or "ARMA(p,q)": how `fit` and `fit_candidates` write an order.
+std::string arma_order_name(rig::analysis::ArmaOrder order);
+
 // The text of a criterion's limits, e.g. ">= 0.9", "within [0.9, 1.1]", "== 0".
 std::string limit_text(const Criterion& c);
 

@@ -222,6 +222,9 @@ TEST_F(ReplayStatic, AllThreeAxesReachAVerdictWithTheRecordedModel) {
 // ARMA(4,2) on gyro_z's samples 40000..40399 does not converge (the rig's verdict: Newton
 // decrement 5.7e-4 nats against 1e-6; statsmodels stops with "failed to converge" too). The
 // scenario's fit_fallback decides: BIC picks AR(2), the paper's rule AR(3), "error" ends the run.
+// Found by fitting AR(1..4), MA(1..2) and ARMA(p<=4, q<=2) to 200-, 400- and 1000-sample pieces
+// of each axis (`rig analyze PIECE --rate 100 --detrend 0 --models ... --json`, converged false);
+// should a better fitter converge here one day, this test says so and another piece is needed.
 TEST_F(ReplayStatic, FitFallbackOnARealSegmentThatDoesNotConverge) {
   const auto oracle = read_oracle();
   ASSERT_EQ(oracle.size(), 6u);
