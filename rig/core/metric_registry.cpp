@@ -105,13 +105,13 @@ std::vector<MetricDef> build_registry() {
   add({"tracking_error_rms", G::dynamics, U::signal, S::signal,
        "RMS(response - signal), response = filtered - (calibration bias + trend)",
        "from the first non-zero signal sample of the scored segment; drift residue counts as error",
-       {{"tracking_error_max", B::upper}}, 0.1, true, Needs::rate_signal});
+       {{"tracking_error_max", B::upper}}, 0.1});
   add({"tracking_delay_s", G::dynamics, U::seconds, S::signal,
        "lag (0..5 s) maximising the cross-covariance of the response with the signal",
-       "searched in whole samples", {{"tracking_delay_max_s", B::upper}}, 0.1, true, Needs::rate_signal});
+       "searched in whole samples", {{"tracking_delay_max_s", B::upper}}, 0.1});
   add({"tracking_gain", G::dynamics, U::one, S::signal,
        "least-squares gain of the response on the signal delayed by `tracking_delay_s`", "sum(x y) / sum(x x)",
-       {{"tracking_gain_min", B::lower}, {"tracking_gain_max", B::upper}}, 0.1, true, Needs::rate_signal});
+       {{"tracking_gain_min", B::lower}, {"tracking_gain_max", B::upper}}, 0.1});
 
   // ---- health: the board's own figures during the stream ----
   add({"cycles_per_sample", G::health, U::cycles, S::stream, "board CPU cycles per sample, mean over the batches",
@@ -201,7 +201,6 @@ std::string_view to_string(Needs n) noexcept {
   switch (n) {
     case Needs::nothing: return "";
     case Needs::truth: return "a synthesized source (the truth)";
-    case Needs::rate_signal: return "a rate signal";
   }
   return "?";
 }

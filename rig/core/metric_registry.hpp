@@ -63,11 +63,12 @@ struct AcceptanceKey {
   Bound bound;
 };
 
-// What a metric needs from the scenario to be measured at all. The scenario loader refuses a
-// criterion on a metric the scenario cannot produce (a truth-based figure on a replayed record,
-// where no truth exists; a tracking figure with no rate signal), so no criterion is bound to fail.
-enum class Needs { nothing, truth, rate_signal };
-std::string_view to_string(Needs n) noexcept;  // "", "a synthesized source (the truth)", "a rate signal"
+// What a metric needs from the scenario's source to be measured at all: the truth, which only a
+// synthesized source has. (A metric computed on Segment::signal needs a rate signal in the
+// record.) The scenario loader refuses a criterion on a metric the scenario cannot produce, so no
+// criterion is bound to fail.
+enum class Needs { nothing, truth };
+std::string_view to_string(Needs n) noexcept;  // "", "a synthesized source (the truth)"
 
 struct MetricDef {
   std::string_view name;

@@ -298,11 +298,15 @@ std::optional<int> read_trend_degree(TableReader& r) {
   return static_cast<int>(d);
 }
 
+// Whether the record carries a rate signal for the metrics computed on Segment::signal.
+bool has_rate_signal(const Scenario& s) { return !s.signals.empty(); }
+
 // A criterion on a metric the scenario cannot produce would only ever fail: the registry says what
-// each metric needs (Needs), and a scenario without it is refused here, naming the key.
+// each metric needs (Needs: the truth) and where it is computed (Segment::signal: on a rate
+// signal), and a scenario without it is refused here, naming the key.
 void check_criteria_needs(const Scenario& s) {
   const bool replay = s.source.kind == SourceSpec::Kind::Replay;
-  const bool rate_signal = !s.signals.empty();
+  const bool rate_signal = has_rate_signal(s);
   for (const auto& c : s.acceptance) {
     const MetricDef* m = find_metric(c.metric);
     if (!m) continue;
@@ -313,10 +317,11 @@ void check_criteria_needs(const Scenario& s) {
                                    "judge the scored segment against the calibration's estimate instead "
                                    "(mean_shift_max, mean_shift_sigma_max, variance_reduction_min)",
                                    c.metric, to_string(m->needs)));
-    if (m->needs == Needs::rate_signal && !rate_signal)
+    if (m->segment == Segment::signal && !rate_signal)
       throw InputError(s.file.string(), static_cast<std::size_t>(c.line), key,
-                       fmt::format("{} needs {} and the scenario adds none ([[signals]]): it could never be measured",
-                                   c.metric, to_string(m->needs)));
+                       fmt::format("{} is measured on a rate signal and the scenario adds none ([[signals]]): it could "
+                                   "never be measured",
+                                   c.metric));
   }
 }
 

@@ -115,26 +115,31 @@ TEST(FitFallback, CriteriaTheSourceCannotMeasureAreLoadErrors) {
                 "mean_shift_max"});
   expect_error(with(kReplay, "variance_reduction_min = 2.0", "calibration_bias_error_max = 1e-4"),
                {"bad.toml:14: acceptance.calibration_bias_error_max", "needs a synthesized source"});
-  // Tracking figures need a rate signal, replayed or synthesized.
-  expect_error(with(kReplay, "variance_reduction_min = 2.0", "tracking_gain_min = 0.9\ntracking_gain_max = 1.1"),
-               {"bad.toml:14: acceptance.tracking_gain_min", "needs a rate signal", "[[signals]]"});
+  // A metric measured on a rate signal (the registry's Segment::signal) needs one in the record,
+  // replayed or synthesized: every such key is refused without it.
+  const std::string step = "[[signals]]\nkind = \"step\"\nstart_s = 5.0\namplitude = 1.0\n";
+  int signal_keys = 0;
+  for (const auto& m : metric_registry()) {
+    if (m.segment != Segment::signal) continue;
+    for (const auto& k : m.keys) {
+      const std::string key(k.key);
+      expect_error(with(kReplay, "variance_reduction_min = 2.0", key + " = 1"),
+                   {("bad.toml:14: acceptance." + key).c_str(), "measured on a rate signal", "[[signals]]"});
+      const Scenario ok = parse_scenario(with(kReplay, "variance_reduction_min = 2.0", key + " = 1") + step, "r.toml");
+      EXPECT_EQ(ok.acceptance.size(), 1u) << key;
+      ++signal_keys;
+    }
+  }
+  EXPECT_GT(signal_keys, 0);
+  // A synthesized source has the truth.
   const std::string synth = with(with(kReplay, "kind = \"replay\"\nfile = \"/nonexistent/record.csv\"",
                                       "kind = \"synth\"\nseed = 1\nsamples = 1000"),
-                                 "variance_reduction_min = 2.0", "truth_mean_error_max = 1e-4\ntracking_error_max = 0.1");
-  expect_error(synth, {"acceptance.tracking_error_max", "needs a rate signal"});
-  // With what they need they load: the truth for a synthesized source, a signal for tracking.
-  const Scenario ok = parse_scenario(synth + "[[signals]]\nkind = \"step\"\nstart_s = 5.0\namplitude = 1.0\n", "s.toml");
-  EXPECT_EQ(ok.acceptance.size(), 2u);
-  const Scenario replay_signal = parse_scenario(
-      with(kReplay, "variance_reduction_min = 2.0", "tracking_error_max = 0.1") +
-          "[[signals]]\nkind = \"step\"\nstart_s = 5.0\namplitude = 1.0\n",
-      "r.toml");
-  EXPECT_EQ(replay_signal.acceptance.size(), 1u);
-  // The registry says so.
+                                 "variance_reduction_min = 2.0", "truth_mean_error_max = 1e-4\ncalibration_bias_error_max = 1e-4");
+  EXPECT_EQ(parse_scenario(synth, "s.toml").acceptance.size(), 2u);
+  // The registry says which metrics need the truth.
   EXPECT_EQ(find_metric("truth_mean_error")->needs, Needs::truth);
   EXPECT_EQ(find_metric("raw_truth_rms_error")->needs, Needs::truth);
   EXPECT_EQ(find_metric("calibration_bias_error")->needs, Needs::truth);
-  EXPECT_EQ(find_metric("tracking_delay_s")->needs, Needs::rate_signal);
   EXPECT_EQ(find_metric("mean_shift_abs")->needs, Needs::nothing);
   EXPECT_EQ(find_metric("modelled_mismatch")->needs, Needs::nothing);
 }

@@ -166,7 +166,7 @@ TEST(Scenario, EqualityCriterionStandsAlone) {
 TEST(Scenario, EveryRegistryKeyLoadsAndNoOtherDoes) {
   for (const auto& m : rig::core::metric_registry())
     for (const auto& k : m.keys) {
-      const std::string signal = m.needs == rig::core::Needs::rate_signal  // what the metric needs (registry)
+      const std::string signal = m.segment == rig::core::Segment::signal  // measured on a rate signal (registry)
                                      ? "[[signals]]\nkind = \"step\"\nstart_s = 5.0\namplitude = 1.0\n"
                                      : "";
       Scenario s = parse_scenario(with("variance_reduction_min = 2.0", std::string(k.key) + " = 1") + signal, "t.toml");
