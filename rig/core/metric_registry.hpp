@@ -64,6 +64,13 @@ struct AcceptanceKey {
   Bound bound;
 };
 
+// What a metric needs from the scenario's source to be measured at all: the truth, which only a
+// synthesized source has. (A metric computed on Segment::signal needs a rate signal in the
+// record.) The scenario loader refuses a criterion on a metric the scenario cannot produce, so no
+// criterion is bound to fail.
+enum class Needs { nothing, truth };
+std::string_view to_string(Needs n) noexcept;  // "", "a synthesized source (the truth)"
+
 struct MetricDef {
   std::string_view name;
   MetricGroup group;
@@ -76,6 +83,7 @@ struct MetricDef {
   // `within`) is reported "marginal". 0: none (exact criteria such as counts of zero).
   double marginal_fraction = 0.0;
   bool limit_non_negative = true;  // the scenario's limit must be >= 0
+  Needs needs = Needs::nothing;
   bool judged() const noexcept { return !keys.empty(); }
 };
 

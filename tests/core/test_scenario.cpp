@@ -58,7 +58,7 @@ TEST(Scenario, ShippedScenariosAllLoad) {
     EXPECT_EQ(s.sha256.size(), 64u);
     ++count;
   }
-  EXPECT_EQ(count, 5);
+  EXPECT_EQ(count, 6);
   // The board-acceptance set: each file judges noise, dynamics, conformance and health at once.
   int acceptance = 0;
   for (const auto& e : fs::directory_iterator(fs::path(RIG_SOURCE_DIR) / "scenarios/acceptance")) {
@@ -168,7 +168,9 @@ TEST(Scenario, SharedPrefixResolvesReplayPath) {
 }
 
 TEST(Scenario, TwoSidedLimitsAreOneWithinCriterion) {
-  Scenario s = parse_scenario(with("variance_reduction_min = 2.0", "dc_gain_max = 1.1\ndc_gain_min = 0.995"), "t.toml");
+  const std::string dynamics = "[dynamics]\nstart_s = 70\nconstant_rate = 30.0\n";  // what dc_gain is measured on
+  Scenario s = parse_scenario(with("variance_reduction_min = 2.0", "dc_gain_max = 1.1\ndc_gain_min = 0.995") + dynamics,
+                              "t.toml");
   ASSERT_EQ(s.acceptance.size(), 1u);
   const auto& c = s.acceptance[0];
   EXPECT_EQ(c.metric, "dc_gain");
@@ -177,7 +179,7 @@ TEST(Scenario, TwoSidedLimitsAreOneWithinCriterion) {
   EXPECT_DOUBLE_EQ(c.upper, 1.1);
   EXPECT_EQ(c.keys, (std::vector<std::string>{"dc_gain_min", "dc_gain_max"}));
   EXPECT_EQ(rig::core::limit_text(c), "within [0.995, 1.1]");
-  expect_error(with("variance_reduction_min = 2.0", "dc_gain_min = 1.2\ndc_gain_max = 1.1"),
+  expect_error(with("variance_reduction_min = 2.0", "dc_gain_min = 1.2\ndc_gain_max = 1.1") + dynamics,
                {"acceptance.dc_gain_max", "below the lower limit 1.2"});
 }
 
@@ -255,7 +257,10 @@ TEST(Scenario, EqualityCriterionStandsAlone) {
 TEST(Scenario, EveryRegistryKeyLoadsAndNoOtherDoes) {
   for (const auto& m : rig::core::metric_registry())
     for (const auto& k : m.keys) {
-      Scenario s = parse_scenario(with("variance_reduction_min = 2.0", std::string(k.key) + " = 1"), "t.toml");
+      const std::string signal = m.group == rig::core::MetricGroup::dynamics  // measured on the test signal
+                                     ? "[dynamics]\nstart_s = 70\nconstant_rate = 30.0\n"
+                                     : "";
+      Scenario s = parse_scenario(with("variance_reduction_min = 2.0", std::string(k.key) + " = 1") + signal, "t.toml");
       ASSERT_EQ(s.acceptance.size(), 1u) << k.key;
       EXPECT_EQ(s.acceptance[0].metric, m.name) << k.key;
     }
