@@ -1,6 +1,7 @@
-# Header-only pieces every rig module shares: input errors with context, exit codes, SHA-256.
+# Small pieces every rig module shares: input errors with context, exit codes, SHA-256, checked
+# numbers, UTF-8 text, input caps, and output files that cannot overwrite what they must not.
 find_package(OpenSSL REQUIRED)
-add_library(rig_support INTERFACE)
+add_library(rig_support STATIC input_limits.cpp output_file.cpp text.cpp)
 add_library(rig::support ALIAS rig_support)
-target_include_directories(rig_support INTERFACE ${CMAKE_SOURCE_DIR})
-target_link_libraries(rig_support INTERFACE fmt::fmt OpenSSL::Crypto)
+target_include_directories(rig_support PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(rig_support PUBLIC fmt::fmt OpenSSL::Crypto PRIVATE rig_warnings)
