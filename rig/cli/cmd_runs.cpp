@@ -36,12 +36,7 @@ const bool runs_registered = rig::cli::register_command(
        return [o] {
          RunFilter filter;
          if (!o->scenario.empty()) filter.scenario = o->scenario;
-         if (!o->since.empty()) {
-           static const std::regex kDate(R"([0-9]{4}-[0-9]{2}-[0-9]{2}(T[0-9]{2}:[0-9]{2}(:[0-9]{2}(\.[0-9]+)?)?Z?)?)");
-           if (!std::regex_match(o->since, kDate))
-             throw rig::InputError("--since", std::nullopt, o->since, "expected YYYY-MM-DD or YYYY-MM-DDTHH:MM[:SS] (UTC)");
-           filter.since = o->since;
-         }
+         if (!o->since.empty()) filter.since = parse_since(o->since);
          auto db = open_existing(o->db);
          const auto runs = db.list_runs(filter);
          if (o->json) {

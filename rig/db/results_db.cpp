@@ -2,9 +2,11 @@
 #include "rig/db/results_db.hpp"
 
 #include <signal.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -21,6 +23,7 @@
 
 #include "rig/support/errors.hpp"
 #include "rig/support/sha256.hpp"
+#include "rig/support/text.hpp"
 
 namespace rig::db {
 namespace {
@@ -211,6 +214,7 @@ class Stmt {
     }
   }
 
+  sqlite3_stmt* handle() { return st_; }
   bool is_null(int c) { return sqlite3_column_type(st_, c) == SQLITE_NULL; }
   std::int64_t i64(int c) { return sqlite3_column_int64(st_, c); }
   double real(int c) { return is_null(c) ? std::numeric_limits<double>::quiet_NaN() : sqlite3_column_double(st_, c); }
@@ -296,7 +300,27 @@ bool pid_alive(std::int64_t pid) {
   return errno == EPERM;  // exists, owned by someone else
 }
 
+// A JSON column as stored. Text that does not parse (a database written before the UTF-8 checks
+// may hold invalid bytes, which the parser refuses) comes back as {"unparsed": TEXT}, the text
+// made valid UTF-8, instead of a value that cannot be printed.
+nlohmann::json stored_json(const std::string& text) {
+  nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  if (j.is_discarded()) return nlohmann::json{{"unparsed", utf8_replacing_invalid(text)}};
+  return j;
+}
+
+// JSON for a column: valid UTF-8 whatever the strings inside hold.
+std::string json_text(const nlohmann::json& j) { return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace); }
+
+// A free text the rig composed (a reason, a host name, a file path): stored as valid UTF-8, any
+// invalid byte as \xNN (rig::escape_bytes).
+std::string stored_text(const std::string& s) { return is_valid_utf8(s) ? s : escape_bytes(s); }
+
 // ---- stream payloads ----
+// More samples than any run stores (rig::kMaxRunSamples is far below): a row claiming more is
+// corrupt, and is refused before its size is allocated.
+constexpr std::int64_t kMaxStoredSamples = std::int64_t{1} << 28;
+
 void put_u32(std::vector<unsigned char>& out, std::uint32_t v) {
   for (int i = 0; i < 4; ++i) out.push_back(static_cast<unsigned char>((v >> (8 * i)) & 0xFF));
 }
@@ -315,60 +339,85 @@ std::uint64_t get_u64(const unsigned char* p) {
 }
 std::size_t sample_width(StreamEncoding e) { return e == StreamEncoding::kF64 ? 8 : 4; }
 
-std::vector<unsigned char> encode_payload(const Stream& s) {
-  std::vector<unsigned char> out;
-  out.reserve(s.sample_count() * sample_width(s.encoding));
+// The payload's bytes [from, from + count samples) into `out` (cleared first).
+void encode_samples(const Stream& s, std::size_t from, std::size_t count, std::vector<unsigned char>& out) {
+  out.clear();
   switch (s.encoding) {
     case StreamEncoding::kF64:
-      for (double v : s.values) {
+      for (std::size_t i = from; i < from + count; ++i) {
         std::uint64_t bits;
-        std::memcpy(&bits, &v, 8);
+        std::memcpy(&bits, &s.values[i], 8);
         put_u64(out, bits);
       }
       break;
     case StreamEncoding::kF32:
-      for (double v : s.values) {
-        const float f = static_cast<float>(v);
+      for (std::size_t i = from; i < from + count; ++i) {
+        const float f = static_cast<float>(s.values[i]);
         std::uint32_t bits;
         std::memcpy(&bits, &f, 4);
         put_u32(out, bits);
       }
       break;
     case StreamEncoding::kC3x32:
-      for (std::uint32_t w : s.words) put_u32(out, w);
+      for (std::size_t i = from; i < from + count; ++i) put_u32(out, s.words[i]);
       break;
   }
-  return out;
 }
 
-// A zlib stream (RFC 1950) of the payload, Huffman coding only: the low bits of sample words are
-// noise, so LZ77 matching finds little; level 6 took ~5x the time of level 1 and Huffman-only
-// ~1/3 of level 1's, for 4 % and 9 % more bytes (docs/performance.md). Any zlib inflate reads it.
-std::vector<unsigned char> deflate_payload(const std::vector<unsigned char>& payload, const std::string& path) {
-  if (payload.size() > std::numeric_limits<uInt>::max() / 2)  // zlib counts in uInt; deflateBound adds to it
-    throw DbError(fmt::format("results database {}: a stream of {} bytes is too large to store", path, payload.size()));
+// A stream's payload as stored: a zlib stream (RFC 1950), Huffman coding only, and the CRC-32 of
+// the uncompressed bytes. The low bits of sample words are noise, so LZ77 matching finds little;
+// level 6 took ~5x the time of level 1 and Huffman-only ~1/3 of level 1's, for 4 % and 9 % more
+// bytes (docs/performance.md). Any zlib inflate reads it. Encoded and compressed in chunks: the
+// whole uncompressed payload never exists in memory (a long run's streams are large).
+struct PackedPayload {
+  std::vector<unsigned char> data;
+  std::uint64_t raw_bytes = 0;
+  std::uint32_t crc = 0;
+};
+PackedPayload pack_payload(const Stream& s, const std::string& path) {
+  constexpr std::size_t kChunkSamples = 16384;
   z_stream z{};
   if (deflateInit2(&z, kStreamCompressionLevel, Z_DEFLATED, 15, 8, Z_HUFFMAN_ONLY) != Z_OK)
     throw DbError(fmt::format("results database {}: zlib deflateInit2 failed", path));
-  std::vector<unsigned char> out(deflateBound(&z, static_cast<uLong>(payload.size())));
-  z.next_in = const_cast<Bytef*>(payload.data());
-  z.avail_in = static_cast<uInt>(payload.size());
-  z.next_out = out.data();
-  z.avail_out = static_cast<uInt>(out.size());
-  const int rc = deflate(&z, Z_FINISH);
-  const auto written = static_cast<std::size_t>(z.total_out);
-  deflateEnd(&z);
-  if (rc != Z_STREAM_END) throw DbError(fmt::format("results database {}: zlib deflate failed ({})", path, rc));
-  out.resize(written);
+  struct End {
+    z_stream* z;
+    ~End() { deflateEnd(z); }
+  } end{&z};
+  PackedPayload out;
+  uLong crc = crc32(0L, Z_NULL, 0);
+  std::vector<unsigned char> chunk;
+  unsigned char buffer[65536];
+  const std::size_t n = s.sample_count();
+  std::size_t done = 0;
+  for (;;) {
+    const std::size_t count = std::min(kChunkSamples, n - done);
+    encode_samples(s, done, count, chunk);
+    done += count;
+    crc = crc32(crc, chunk.data(), static_cast<uInt>(chunk.size()));
+    out.raw_bytes += chunk.size();
+    z.next_in = chunk.data();
+    z.avail_in = static_cast<uInt>(chunk.size());
+    const int flush = done == n ? Z_FINISH : Z_NO_FLUSH;
+    int rc = Z_OK;
+    do {
+      z.next_out = buffer;
+      z.avail_out = sizeof buffer;
+      rc = deflate(&z, flush);
+      if (rc == Z_STREAM_ERROR) throw DbError(fmt::format("results database {}: zlib deflate failed", path));
+      out.data.insert(out.data.end(), buffer, buffer + (sizeof buffer - z.avail_out));
+    } while (z.avail_out == 0 || (flush == Z_FINISH && rc != Z_STREAM_END));
+    if (done == n) break;
+  }
+  out.crc = static_cast<std::uint32_t>(crc);
   return out;
 }
 
-std::uint32_t crc32_of(const std::vector<unsigned char>& b) {
+std::uint32_t crc32_of(const unsigned char* b, std::size_t size) {
   uLong crc = crc32(0L, Z_NULL, 0);
   std::size_t off = 0;
-  while (off < b.size()) {  // zlib's length is a uInt
-    const auto chunk = static_cast<uInt>(std::min<std::size_t>(b.size() - off, 1u << 30));
-    crc = crc32(crc, b.data() + off, chunk);
+  while (off < size) {  // zlib's length is a uInt
+    const auto chunk = static_cast<uInt>(std::min<std::size_t>(size - off, 1u << 30));
+    crc = crc32(crc, b + off, chunk);
     off += chunk;
   }
   return static_cast<std::uint32_t>(crc);
@@ -397,7 +446,7 @@ void insert_metric(sqlite3* db, const std::string& path, std::int64_t run_id, co
           "ON CONFLICT (run_id, name) DO UPDATE SET value = excluded.value, unit = excluded.unit, "
           "grp = excluded.grp, detail = excluded.detail");
   st.bind(1, run_id).bind(2, m.name).bind(3, m.value).bind(4, m.unit).bind(5, m.group);
-  if (m.detail.is_null()) st.bind_null(6); else st.bind(6, m.detail.dump());
+  if (m.detail.is_null()) st.bind_null(6); else st.bind(6, json_text(m.detail));
   st.run();
 }
 
@@ -485,8 +534,7 @@ void recover_schema2_failures(sqlite3* db, const std::string& path) {
 void insert_stream(sqlite3* db, const std::string& path, std::int64_t run_id, const Stream& s) {
   if (s.encoding == StreamEncoding::kC3x32 ? !s.values.empty() : !s.words.empty())
     throw std::invalid_argument("stream: samples in the wrong field for its encoding");
-  const auto payload = encode_payload(s);
-  const std::vector<unsigned char> packed = deflate_payload(payload, path);
+  const PackedPayload packed = pack_payload(s, path);
   Stmt st(db, path,
           "INSERT INTO streams (run_id, kind, encoding, compression, sample_count, rate_hz, raw_bytes, crc32, data) "
           "VALUES (?, ?, ?, 'zlib', ?, ?, ?, ?, ?) ON CONFLICT (run_id, kind) DO UPDATE SET "
@@ -494,8 +542,8 @@ void insert_stream(sqlite3* db, const std::string& path, std::int64_t run_id, co
           "rate_hz = excluded.rate_hz, raw_bytes = excluded.raw_bytes, crc32 = excluded.crc32, data = excluded.data");
   st.bind(1, run_id).bind(2, to_string(s.kind)).bind(3, to_string(s.encoding));
   st.bind(4, static_cast<std::int64_t>(s.sample_count())).bind(5, s.rate_hz);
-  st.bind(6, static_cast<std::int64_t>(payload.size())).bind(7, static_cast<std::int64_t>(crc32_of(payload)));
-  st.bind_blob(8, packed);
+  st.bind(6, static_cast<std::int64_t>(packed.raw_bytes)).bind(7, static_cast<std::int64_t>(packed.crc));
+  st.bind_blob(8, packed.data);
   st.run();
 }
 
@@ -524,9 +572,9 @@ RunRecord read_run(Stmt& st) {
   if (!st.is_null(13)) r.seed = st.i64(13);
   if (!st.is_null(14))
     r.board = BoardInfo{static_cast<std::uint32_t>(st.i64(14)), static_cast<std::uint32_t>(st.i64(15)), st.text(16)};
-  if (!st.is_null(17)) r.link_stats = nlohmann::json::parse(st.text(17), nullptr, false);
+  if (!st.is_null(17)) r.link_stats = stored_json(st.text(17));
   r.signal_unit = st.text(18);
-  if (!st.is_null(19)) r.segments = nlohmann::json::parse(st.text(19), nullptr, false);
+  if (!st.is_null(19)) r.segments = stored_json(st.text(19));
   r.failed_phase = st.text(20);
   r.error_kind = st.text(21);
   r.recorded_schema = static_cast<int>(st.i64(22));
@@ -630,10 +678,61 @@ std::string this_host() {
   return buf;
 }
 
-// ---- ResultsDb ----
+// ---- opening ----
+namespace {
+
+bool file_exists(const std::string& p) {
+  struct stat st {};
+  return ::lstat(p.c_str(), &st) == 0;
+}
+
+// A URI for sqlite3_open_v2 with SQLITE_OPEN_URI: the absolute path, percent-encoded.
+std::string file_uri(const std::string& path, const char* query) {
+  const std::string abs = std::filesystem::absolute(path).lexically_normal().string();
+  std::string uri = "file:";
+  for (unsigned char c : abs) {
+    if (std::isalnum(c) || c == '/' || c == '-' || c == '_' || c == '.' || c == '~') uri += static_cast<char>(c);
+    else uri += fmt::format("%{:02X}", c);
+  }
+  return uri + "?" + query;
+}
+
+}  // namespace
+
+void check_database_path(const std::string& path, bool may_create, const std::string& flag) {
+  auto refuse = [&](const std::string& why) { throw rig::InputError(flag, std::nullopt, path, why); };
+  if (path.empty()) refuse("an empty path: give the results database file (default rig-results.sqlite)");
+  if (path == ":memory:" || path.rfind("file:", 0) == 0)
+    refuse("the results database is a file; SQLite's in-memory and URI names would store the run nowhere");
+  if (!is_valid_utf8(path)) refuse("not valid UTF-8");
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) {
+    if (errno != ENOENT) refuse(fmt::format("cannot read: {}", std::strerror(errno)));
+    if (!may_create) refuse("no such results database (nothing recorded yet? choose one with --db)");
+    const std::string folder = std::filesystem::path(path).parent_path().string();
+    struct stat fs {};
+    if (!folder.empty() && (::stat(folder.c_str(), &fs) != 0 || !S_ISDIR(fs.st_mode)))
+      refuse(fmt::format("folder {} does not exist", folder));
+    return;
+  }
+  if (S_ISDIR(st.st_mode)) refuse("is a directory, not a results database file");
+  if (!S_ISREG(st.st_mode)) refuse("not a regular file (a device, FIFO or socket cannot hold a results database)");
+  if (st.st_size == 0) {
+    if (may_create) return;  // an empty file is an empty SQLite database: a writer creates the schema
+    refuse("an empty file (0 bytes): no results database here");
+  }
+  char header[16] = {};
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) refuse(fmt::format("cannot read: {}", std::strerror(errno)));
+  const std::size_t got = std::fread(header, 1, sizeof header, f);
+  std::fclose(f);
+  if (got != sizeof header || std::memcmp(header, "SQLite format 3\0", 16) != 0)
+    refuse(fmt::format("not an SQLite database (it starts {})", rig::excerpt(std::string_view(header, got), 16)));
+}
+
 ResultsDb ResultsDb::open(const std::string& path, const OpenOptions& options) {
-  if (!options.create && !std::filesystem::exists(path))
-    throw rig::InputError(path, "no such results database (nothing recorded yet? choose one with --db)");
+  if (options.read_only) return open_read_only(path);
+  check_database_path(path, options.create);
   sqlite3* raw = nullptr;
   const int flags = SQLITE_OPEN_READWRITE | (options.create ? SQLITE_OPEN_CREATE : 0) | SQLITE_OPEN_NOMUTEX;
   const int rc = sqlite3_open_v2(path.c_str(), &raw, flags, nullptr);
@@ -658,12 +757,112 @@ ResultsDb ResultsDb::open(const std::string& path, const OpenOptions& options) {
   return db;
 }
 
-ResultsDb::ResultsDb(ResultsDb&& o) noexcept : db_(o.db_), path_(std::move(o.path_)) { o.db_ = nullptr; }
+// Reading without writing (docs/database.md). SQLite's read-only connections to a WAL database
+// create -wal and -shm files when none exist and leave them behind, and fail without write
+// permission on the folder. So:
+//   - a -wal file exists (a writer has the database open, or one died): open with mode=ro; the
+//     writer's -wal and -shm are used as they are, nothing new is created;
+//   - no -wal (nobody has it open; everything is in the main file): open immutable, which takes
+//     no locks and creates nothing. A writer that starts meanwhile and checkpoints would change
+//     the file under the reads: every read checks the file is unchanged afterwards and fails
+//     with "changed while it was read" instead of returning torn rows;
+//   - a -wal without its -shm (removed by hand) is refused: reading it would create the -shm.
+// An older schema is migrated in a private in-memory copy; a newer one is refused.
+ResultsDb ResultsDb::open_read_only(const std::string& path) {
+  check_database_path(path, false);
+  const bool wal = file_exists(path + "-wal"), shm = file_exists(path + "-shm");
+  if (wal && !shm)
+    throw rig::InputError("--db", std::nullopt, path,
+                          "has a write-ahead log (-wal) but no -shm index: a read-only command cannot read it without "
+                          "creating one; open it once with a writing command (rig run) to fold the log in");
+  sqlite3* raw = nullptr;
+  const std::string uri = file_uri(path, wal ? "mode=ro" : "mode=ro&immutable=1");
+  const int rc = sqlite3_open_v2(uri.c_str(), &raw, SQLITE_OPEN_READONLY | SQLITE_OPEN_URI | SQLITE_OPEN_NOMUTEX, nullptr);
+  if (rc != SQLITE_OK) {
+    const std::string msg = raw ? sqlite3_errmsg(raw) : sqlite3_errstr(rc);
+    sqlite3_close(raw);
+    throw DbError(fmt::format("results database {}: open read-only: {} (sqlite code {})", path, msg, rc));
+  }
+  ResultsDb db(raw, path);
+  db.read_only_ = true;
+  sqlite3_extended_result_codes(raw, 0);
+  sqlite3_busy_timeout(raw, kBusyTimeoutMs);
+  if (!wal) {
+    struct stat st {};
+    if (::stat(path.c_str(), &st) == 0)
+      db.stamp_ = {true, static_cast<std::uint64_t>(st.st_dev), static_cast<std::uint64_t>(st.st_ino),
+                   static_cast<std::uint64_t>(st.st_size),
+                   static_cast<std::int64_t>(st.st_mtim.tv_sec) * 1'000'000'000 + st.st_mtim.tv_nsec};
+  }
+  int found = 0;
+  try {
+    found = read_user_version(raw, path);
+    db.verify_unchanged();
+  } catch (const DbError& e) {
+    throw DbError(fmt::format("{} (is it an SQLite database?)", e.what()));
+  }
+  if (found > kLatestVersion)
+    throw DbError(fmt::format(
+        "results database {}: schema version {} is newer than this rig knows ({}); use a newer rig", path, found,
+        kLatestVersion));
+  if (found == kLatestVersion) return db;
+  if (found < 1)
+    throw rig::InputError("--db", std::nullopt, path, "an SQLite file without the results schema (user_version 0)");
+  // An older schema: migrate a private copy in memory, so the file stays as it is.
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0 && static_cast<std::uint64_t>(st.st_size) > kMaxInMemoryMigrationBytes)
+    throw rig::InputError("--db", std::nullopt, path,
+                          fmt::format("schema version {} is older than this rig's {}, and at {} MiB too large to migrate "
+                                      "in memory for a read-only command (limit {} MiB); any writing command (rig run) "
+                                      "migrates it in place",
+                                      found, kLatestVersion, st.st_size >> 20, kMaxInMemoryMigrationBytes >> 20));
+  sqlite3* mem = nullptr;
+  if (sqlite3_open_v2(":memory:", &mem, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX, nullptr) !=
+      SQLITE_OK) {
+    sqlite3_close(mem);
+    throw DbError(fmt::format("results database {}: cannot open an in-memory copy", path));
+  }
+  sqlite3_backup* copy = sqlite3_backup_init(mem, "main", raw, "main");
+  const int step = copy ? sqlite3_backup_step(copy, -1) : SQLITE_ERROR;
+  const int fin = copy ? sqlite3_backup_finish(copy) : SQLITE_ERROR;
+  if (step != SQLITE_DONE || fin != SQLITE_OK) {
+    const std::string msg = sqlite3_errmsg(mem);
+    sqlite3_close(mem);
+    throw DbError(fmt::format("results database {}: copying it into memory to migrate: {}", path, msg));
+  }
+  db.verify_unchanged();
+  sqlite3_close_v2(db.db_);
+  db.db_ = mem;
+  db.stamp_.set = false;
+  exec(mem, path, "PRAGMA foreign_keys = ON");
+  db.migrate(kLatestVersion);
+  return db;
+}
+
+void ResultsDb::verify_unchanged() const {
+  if (!stamp_.set) return;
+  struct stat st {};
+  const bool same = ::stat(path_.c_str(), &st) == 0 && static_cast<std::uint64_t>(st.st_dev) == stamp_.dev &&
+                    static_cast<std::uint64_t>(st.st_ino) == stamp_.ino &&
+                    static_cast<std::uint64_t>(st.st_size) == stamp_.size &&
+                    static_cast<std::int64_t>(st.st_mtim.tv_sec) * 1'000'000'000 + st.st_mtim.tv_nsec == stamp_.mtime_ns;
+  if (!same)
+    throw DbError(fmt::format("results database {}: changed while it was read without locks (a writer started "
+                              "meanwhile); run the command again",
+                              path_));
+}
+
+ResultsDb::ResultsDb(ResultsDb&& o) noexcept
+    : db_(o.db_), path_(std::move(o.path_)), read_only_(o.read_only_), stamp_(o.stamp_) {
+  o.db_ = nullptr;
+}
 ResultsDb& ResultsDb::operator=(ResultsDb&& o) noexcept {
   if (this != &o) {
     sqlite3_close_v2(db_);
     db_ = o.db_;
     path_ = std::move(o.path_);
+    read_only_ = o.read_only_;
+    stamp_ = o.stamp_;
     o.db_ = nullptr;
   }
   return *this;
@@ -709,12 +908,14 @@ std::int64_t ResultsDb::upsert_board(const BoardInfo& b) {
 
 std::int64_t ResultsDb::upsert_scenario(const std::string& name, const std::string& file_path,
                                         const std::string& content) {
+  rig::require_utf8(name, path_, "scenario name");
+  rig::require_utf8(content, file_path, "scenario text");
   const std::string sha = rig::sha256_hex(content);
   WriteTxn txn(db_, path_);
   Stmt st(db_, path_,
           "INSERT INTO scenarios (name, file_path, sha256, content, first_seen) VALUES (?, ?, ?, ?, ?) "
           "ON CONFLICT (name, sha256) DO UPDATE SET name = excluded.name RETURNING id");
-  st.bind(1, name).bind(2, file_path).bind(3, sha).bind(4, content).bind(5, utc_now_iso8601());
+  st.bind(1, name).bind(2, stored_text(file_path)).bind(3, sha).bind(4, content).bind(5, utc_now_iso8601());
   if (!st.step()) throw DbError(fmt::format("results database {}: upsert scenario returned no id", path_));
   const std::int64_t id = st.i64(0);
   st.run();
@@ -723,11 +924,15 @@ std::int64_t ResultsDb::upsert_scenario(const std::string& name, const std::stri
 }
 
 std::int64_t ResultsDb::begin_run(const RunInfo& info) {
+  // Text a user gave is refused when it is not UTF-8 (it could not be shown or exported as it is).
+  rig::require_utf8(info.operator_name, path_, "operator");
+  rig::require_utf8(info.port, path_, "port");
+  rig::require_utf8(info.rig_version, path_, "rig_version");
   WriteTxn txn(db_, path_);
   Stmt st(db_, path_,
           "INSERT INTO runs (scenario_id, board_id, started_at, host, operator, rig_version, port, status, "
           "writer_pid, seed) VALUES (?, ?, ?, ?, ?, ?, ?, 'running', ?, ?)");
-  st.bind(1, info.scenario_ref).bind(2, info.board_ref).bind(3, utc_now_iso8601()).bind(4, this_host());
+  st.bind(1, info.scenario_ref).bind(2, info.board_ref).bind(3, utc_now_iso8601()).bind(4, stored_text(this_host()));
   st.bind(5, info.operator_name).bind(6, info.rig_version).bind(7, info.port);
   st.bind(8, static_cast<std::int64_t>(::getpid())).bind(9, info.seed);
   st.run();
@@ -750,7 +955,9 @@ void ResultsDb::add_stream(std::int64_t run_id, const Stream& stream) {
   txn.commit();
 }
 
-void ResultsDb::finish_run(std::int64_t run_id, const RunResult& result) {
+void ResultsDb::finish_run(std::int64_t run_id, const RunResult& result) { finish_run(run_id, result, {}); }
+
+void ResultsDb::finish_run(std::int64_t run_id, const RunResult& result, std::span<const Stream> streams) {
   if (result.status != RunStatus::kPassed && result.status != RunStatus::kFailed)
     throw std::invalid_argument("finish_run: the final status is 'passed' or 'failed' (abort_run for 'aborted')");
   const auto failing = std::count_if(result.criteria.begin(), result.criteria.end(),
@@ -765,13 +972,14 @@ void ResultsDb::finish_run(std::int64_t run_id, const RunResult& result) {
   for (const auto& m : result.metrics) insert_metric(db_, path_, run_id, m);
   for (const auto& c : result.criteria) insert_criterion(db_, path_, run_id, c);
   for (const auto& s : result.streams) insert_stream(db_, path_, run_id, s);
+  for (const auto& s : streams) insert_stream(db_, path_, run_id, s);
   Stmt st(db_, path_,
           "UPDATE runs SET status = ?, reason = ?, ended_at = ?, sample_count = ?, link_stats = ?, signal_unit = ?, "
           "segments = ? WHERE id = ? AND status = 'running'");
-  st.bind(1, to_string(result.status)).bind(2, result.reason).bind(3, utc_now_iso8601()).bind(4, result.sample_count);
-  if (result.link_stats.is_null()) st.bind_null(5); else st.bind(5, result.link_stats.dump());
+  st.bind(1, to_string(result.status)).bind(2, stored_text(result.reason)).bind(3, utc_now_iso8601()).bind(4, result.sample_count);
+  if (result.link_stats.is_null()) st.bind_null(5); else st.bind(5, json_text(result.link_stats));
   st.bind(6, result.signal_unit);
-  if (result.segments.is_null()) st.bind_null(7); else st.bind(7, result.segments.dump());
+  if (result.segments.is_null()) st.bind_null(7); else st.bind(7, json_text(result.segments));
   st.bind(8, run_id).run();
   txn.commit();
 }
@@ -783,14 +991,36 @@ void ResultsDb::abort_run(std::int64_t run_id, const std::string& reason, const 
   Stmt st(db_, path_,
           "UPDATE runs SET status = 'aborted', reason = ?, ended_at = ?, failed_phase = ?, error_kind = ? "
           "WHERE id = ? AND status = 'running'");
-  st.bind(1, reason).bind(2, utc_now_iso8601());
+  st.bind(1, stored_text(reason)).bind(2, utc_now_iso8601());
   if (phase.empty()) st.bind_null(3); else st.bind(3, phase);
   if (error_kind.empty()) st.bind_null(4); else st.bind(4, error_kind);
   st.bind(5, run_id).run();
   txn.commit();
 }
 
+namespace {
+// The recovery rule (docs/database.md "Recovery at open"): why a 'running' run is abandoned, or
+// nothing when its writer may still be at work.
+std::optional<std::string> abandoned_because(std::int64_t pid, const std::string& host, const std::string& started_at) {
+  if (host == this_host()) {
+    if (!pid_alive(pid)) return fmt::format("recovered: writer process {} died", pid);
+    return std::nullopt;
+  }
+  const auto stale_before = std::chrono::system_clock::now() - std::chrono::hours(kStaleRunningHours);
+  const std::time_t t = std::chrono::system_clock::to_time_t(stale_before);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char cutoff[32];
+  std::strftime(cutoff, sizeof cutoff, "%Y-%m-%dT%H:%M:%S", &tm);
+  if (started_at < cutoff)
+    return fmt::format("recovered: stale, writer process {} on host {} still running after {} h", pid, host,
+                       kStaleRunningHours);
+  return std::nullopt;
+}
+}  // namespace
+
 std::vector<std::int64_t> ResultsDb::recover() {
+  if (read_only_) return {};
   struct Candidate {
     std::int64_t id, pid;
     std::string host, started_at;
@@ -801,23 +1031,9 @@ std::vector<std::int64_t> ResultsDb::recover() {
     while (st.step()) running.push_back({st.i64(0), st.i64(1), st.text(2), st.text(3)});
   }
   if (running.empty()) return {};
-  const std::string host = this_host();
-  const auto stale_before = std::chrono::system_clock::now() - std::chrono::hours(kStaleRunningHours);
-  const std::time_t t = std::chrono::system_clock::to_time_t(stale_before);
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char cutoff[32];
-  std::strftime(cutoff, sizeof cutoff, "%Y-%m-%dT%H:%M:%S", &tm);
-
   std::vector<std::pair<std::int64_t, std::string>> to_abort;
-  for (const auto& c : running) {
-    if (c.host == host) {
-      if (!pid_alive(c.pid)) to_abort.emplace_back(c.id, fmt::format("recovered: writer process {} died", c.pid));
-    } else if (c.started_at < cutoff) {
-      to_abort.emplace_back(c.id, fmt::format("recovered: stale, writer process {} on host {} still running after {} h",
-                                              c.pid, c.host, kStaleRunningHours));
-    }
-  }
+  for (const auto& c : running)
+    if (auto why = abandoned_because(c.pid, c.host, c.started_at)) to_abort.emplace_back(c.id, *why);
   std::vector<std::int64_t> touched;
   if (to_abort.empty()) return touched;
   WriteTxn txn(db_, path_);
@@ -831,6 +1047,17 @@ std::vector<std::int64_t> ResultsDb::recover() {
   return touched;
 }
 
+// A read-only open stores nothing, so a run whose writer is gone is shown as the next writing
+// open will store it: aborted, with the recovery's reason (and no end time: none is stored).
+RunRecord ResultsDb::shown(RunRecord r) const {
+  if (!read_only_ || r.status != RunStatus::kRunning) return r;
+  if (auto why = abandoned_because(r.writer_pid, r.host, r.started_at)) {
+    r.status = RunStatus::kAborted;
+    r.reason = *why + " (seen by a read-only open; stored by the next writing one)";
+  }
+  return r;
+}
+
 std::vector<RunRecord> ResultsDb::list_runs(const RunFilter& filter) {
   std::string sql = kRunSelect;
   sql += "WHERE (?1 IS NULL OR s.name = ?1) AND (?2 IS NULL OR r.started_at >= ?2) ORDER BY r.id";
@@ -839,7 +1066,8 @@ std::vector<RunRecord> ResultsDb::list_runs(const RunFilter& filter) {
   st.bind(1, filter.scenario).bind(2, filter.since);
   if (filter.limit) st.bind(3, *filter.limit);
   std::vector<RunRecord> out;
-  while (st.step()) out.push_back(read_run(st));
+  while (st.step()) out.push_back(shown(read_run(st)));
+  verify_unchanged();
   return out;
 }
 
@@ -847,7 +1075,9 @@ std::optional<RunRecord> ResultsDb::get_run(std::int64_t run_id) {
   Stmt st(db_, path_, std::string(kRunSelect) + "WHERE r.id = ?");
   st.bind(1, run_id);
   if (!st.step()) return std::nullopt;
-  return read_run(st);
+  RunRecord r = shown(read_run(st));
+  verify_unchanged();
+  return r;
 }
 
 std::vector<Metric> ResultsDb::get_metrics(std::int64_t run_id) {
@@ -860,9 +1090,10 @@ std::vector<Metric> ResultsDb::get_metrics(std::int64_t run_id) {
     m.value = st.real(1);
     m.unit = st.text(2);
     m.group = st.text(3);
-    if (!st.is_null(4)) m.detail = nlohmann::json::parse(st.text(4), nullptr, false);
+    if (!st.is_null(4)) m.detail = stored_json(st.text(4));
     out.push_back(std::move(m));
   }
+  verify_unchanged();
   return out;
 }
 
@@ -887,6 +1118,7 @@ std::vector<CriterionRecord> ResultsDb::get_criteria(std::int64_t run_id) {
     c.origin = st.text(10);
     out.push_back(std::move(c));
   }
+  verify_unchanged();
   return out;
 }
 
@@ -898,6 +1130,7 @@ std::vector<StreamInfo> ResultsDb::list_streams(std::int64_t run_id) {
   while (st.step())
     out.push_back({stream_kind_from_string(st.text(0)), encoding_from_string(st.text(1)), st.i64(2), st.real(3),
                    st.i64(4)});
+  verify_unchanged();
   return out;
 }
 
@@ -917,16 +1150,17 @@ Stream ResultsDb::get_stream_raw(std::int64_t run_id, StreamKind kind) {
   s.rate_hz = st.real(3);
   const std::int64_t raw_bytes = st.i64(4);
   const auto crc = static_cast<std::uint32_t>(st.i64(5));
-  const auto packed = st.blob(6);
+  const auto* packed = static_cast<const unsigned char*>(sqlite3_column_blob(st.handle(), 6));
+  const auto packed_size = static_cast<std::size_t>(sqlite3_column_bytes(st.handle(), 6));
   const std::size_t width = sample_width(s.encoding);
-  if (count < 0 || raw_bytes != count * static_cast<std::int64_t>(width))
+  if (count < 0 || count > kMaxStoredSamples || raw_bytes != count * static_cast<std::int64_t>(width))
     throw DbError(fmt::format("{}: corrupt: {} bytes recorded for {} samples", where, raw_bytes, count));
   std::vector<unsigned char> payload(static_cast<std::size_t>(raw_bytes));
   uLongf len = static_cast<uLongf>(payload.size());
-  const int zrc = uncompress(payload.data(), &len, packed.data(), static_cast<uLong>(packed.size()));
+  const int zrc = packed ? uncompress(payload.data(), &len, packed, static_cast<uLong>(packed_size)) : Z_DATA_ERROR;
   if (zrc != Z_OK || len != payload.size())
     throw DbError(fmt::format("{}: corrupt: zlib could not restore {} bytes (zlib code {})", where, raw_bytes, zrc));
-  if (crc32_of(payload) != crc) throw DbError(where + ": corrupt: CRC-32 mismatch");
+  if (crc32_of(payload.data(), payload.size()) != crc) throw DbError(where + ": corrupt: CRC-32 mismatch");
   const auto n = static_cast<std::size_t>(count);
   if (s.encoding == StreamEncoding::kC3x32) {
     s.words.resize(n);
@@ -946,6 +1180,7 @@ Stream ResultsDb::get_stream_raw(std::int64_t run_id, StreamKind kind) {
       std::memcpy(&s.values[i], &bits, 8);
     }
   }
+  verify_unchanged();
   return s;
 }
 

@@ -171,10 +171,24 @@ struct StreamInfo {
 };
 
 struct OpenOptions {
-  bool create = true;                   // false: a missing file is an error (read-only commands)
+  bool create = true;                   // false: a missing file is an error
   bool recover = true;                  // abort runs of dead writers at open
   int target_version = -1;              // migrate only up to this version (tests); -1: latest
+  // Never creates or modifies a file, needs no write permission (`rig runs`, `show`, `export`,
+  // `report`): docs/database.md "Reading without writing". Implies create = false and no
+  // recovery (a dead writer's run reads as aborted, as recovery would store it); an older
+  // schema is migrated in a private in-memory copy.
+  bool read_only = false;
 };
+
+// A file that can be a results database: not empty, not ":memory:" or a URI, not a directory or
+// device, and either missing (when it may be created) or an SQLite file. Throws rig::InputError
+// naming `flag` and the path.
+void check_database_path(const std::string& path, bool may_create, const std::string& flag = "--db");
+
+// Largest database a read-only command migrates in memory (an older schema); larger ones must be
+// migrated in place by a writing command first.
+inline constexpr std::uint64_t kMaxInMemoryMigrationBytes = 512ull << 20;
 
 class ResultsDb {
  public:
@@ -197,6 +211,8 @@ class ResultsDb {
   // Final status with the last data, one transaction. Only a 'running' run can be finished;
   // throws std::invalid_argument when the status disagrees with the criteria (RunResult).
   void finish_run(std::int64_t run_id, const RunResult& result);
+  // The same, storing `streams` too without copying them (a long run's streams are large).
+  void finish_run(std::int64_t run_id, const RunResult& result, std::span<const Stream> streams);
   // 'aborted' with the reason; `phase` and `error_kind` (drivers::ErrorKind name) when known.
   void abort_run(std::int64_t run_id, const std::string& reason, const std::string& phase = {},
                  const std::string& error_kind = {});
@@ -215,12 +231,24 @@ class ResultsDb {
   Stream get_stream_raw(std::int64_t run_id, StreamKind kind);  // undecoded words for kC3x32
 
   sqlite3* handle() { return db_; }  // for tools and tests
+  bool read_only() const { return read_only_; }
 
  private:
   ResultsDb(sqlite3* db, std::string path) : db_(db), path_(std::move(path)) {}
+  static ResultsDb open_read_only(const std::string& path);
   void migrate(int target_version);
+  // Immutable (lock-free) reads: throws DbError when the file changed since open, i.e. a writer
+  // started and checkpointed meanwhile (the rows read may be torn).
+  void verify_unchanged() const;
+  RunRecord shown(RunRecord r) const;  // a read-only open's view of a dead writer's run
   sqlite3* db_ = nullptr;
   std::string path_;
+  bool read_only_ = false;
+  struct FileStamp {
+    bool set = false;
+    std::uint64_t dev = 0, ino = 0, size = 0;
+    std::int64_t mtime_ns = 0;
+  } stamp_;
 };
 
 // UTC now as ISO-8601 with milliseconds and 'Z'.

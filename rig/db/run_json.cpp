@@ -4,6 +4,8 @@
 
 #include <fmt/format.h>
 
+#include "rig/support/text.hpp"
+
 namespace rig::db {
 namespace {
 nlohmann::json number_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
@@ -90,6 +92,9 @@ nlohmann::json run_to_json(const RunRecord& r, std::span<const Metric> metrics,
   nlohmann::json ms = nlohmann::json::array();
   for (const auto& m : metrics) ms.push_back(metric_to_json(m));
   j["metrics"] = std::move(ms);
+  // A database written before the UTF-8 checks may hold invalid bytes (e.g. an operator name):
+  // the document stays printable, each such byte shown as U+FFFD (docs/database.md).
+  rig::make_strings_valid_utf8(j);
   return j;
 }
 
