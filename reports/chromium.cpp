@@ -18,6 +18,8 @@
 
 #include <fmt/core.h>
 
+#include "rig/support/output_file.hpp"
+
 namespace fs = std::filesystem;
 
 namespace rig::reports {
@@ -162,26 +164,29 @@ void check_output(const ChromiumResult& r, const std::string& what, const std::s
 
 }  // namespace
 
+// Chromium writes to a temporary file beside the destination (rig::AtomicOutput), renamed into
+// place only when it produced a non-empty file: a failed or timed-out render leaves an existing
+// PDF or PNG as it was, and the destination never exists half-written.
 void render_pdf(const std::string& html_path, const std::string& pdf_path, int timeout_s) {
   const std::string exe = require_chromium();
-  const std::string out = fs::absolute(pdf_path).string();
-  std::error_code ec;
-  fs::remove(out, ec);
-  const auto r = run_chromium(exe, {"--no-pdf-header-footer", "--print-to-pdf=" + out}, file_url(html_path), timeout_s);
-  check_output(r, pdf_path, out, timeout_s);
+  rig::AtomicOutput out("--pdf", pdf_path);
+  const std::string temp = fs::absolute(out.temp_path()).string();
+  const auto r = run_chromium(exe, {"--no-pdf-header-footer", "--print-to-pdf=" + temp}, file_url(html_path), timeout_s);
+  check_output(r, pdf_path, temp, timeout_s);
+  out.commit();
 }
 
 std::string render_screenshot(const std::string& html_path, const std::string& png_path, int width_px, int height_px,
                               int timeout_s) {
   const std::string exe = require_chromium();
-  const std::string out = fs::absolute(png_path).string();
-  std::error_code ec;
-  fs::remove(out, ec);
+  rig::AtomicOutput out("screenshot", png_path);
+  const std::string temp = fs::absolute(out.temp_path()).string();
   const auto r = run_chromium(exe,
                               {"--hide-scrollbars", "--enable-logging=stderr", "--v=0",
-                               fmt::format("--window-size={},{}", width_px, height_px), "--screenshot=" + out},
+                               fmt::format("--window-size={},{}", width_px, height_px), "--screenshot=" + temp},
                               file_url(html_path), timeout_s);
-  check_output(r, png_path, out, timeout_s);
+  check_output(r, png_path, temp, timeout_s);
+  out.commit();
   return r.stderr_text;
 }
 

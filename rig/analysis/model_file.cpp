@@ -11,6 +11,9 @@
 #include "rig/analysis/record_io.hpp"
 #include "rig/analysis/synth.hpp"
 #include "rig/support/errors.hpp"
+#include "rig/support/input_limits.hpp"
+#include "rig/support/output_file.hpp"
+#include "rig/support/text.hpp"
 
 namespace rig::analysis {
 namespace {
@@ -250,11 +253,7 @@ std::string format_model(const DriftModel& m) {
 }
 
 void write_model_file(const std::string& path, const DriftModel& model) {
-  const std::string text = format_model(model);
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) throw InputError(path, "cannot write model file");
-  out << text;
-  if (!out) throw InputError(path, "write error");
+  rig::write_output_file("model file", path, format_model(model));  // temp file + rename: never half written
 }
 
 }  // namespace rig::analysis

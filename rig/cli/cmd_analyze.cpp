@@ -20,7 +20,12 @@
 #include "rig/analysis/record_io.hpp"
 #include "rig/analysis/stats.hpp"
 #include "rig/cli/command.hpp"
+#include "rig/cli/flag_checks.hpp"
+#include "rig/support/checked_number.hpp"
 #include "rig/support/errors.hpp"
+#include "rig/support/output_file.hpp"
+#include "rig/support/text.hpp"
+#include "rig/support/input_limits.hpp"
 
 namespace {
 
@@ -233,7 +238,15 @@ json model_json(const ModelRow& row) {
           {"warnings", f.warnings}};
 }
 
+// Refused before anything is read or written: a --model-out that is the record, an out-of-range
+// --column index.
+void check_paths_and_column(const Opts& o) {
+  rig::OutputCheck().input("FILE", o.file).output("--model-out", o.model_out).verify();
+  if (o.column) rig::check_column_text(*o.column, {"--column", {}, ""});
+}
+
 int run(const Opts& o) {
+  check_paths_and_column(o);
   if (!(o.alpha > 0.0 && o.alpha < 1.0)) throw rig::InputError("--alpha", fmt::format("must be in (0, 1), got {}", o.alpha));
   if (o.intervals < 4) throw rig::InputError("--intervals", "must be at least 4");
   if (o.bins < 4) throw rig::InputError("--bins", "must be at least 4 (dof = bins - 3)");
@@ -340,6 +353,7 @@ int run(const Opts& o) {
       doc["selected"] = nullptr;
     }
     if (!o.model_out.empty()) doc["model_out"] = o.model_out;
+    rig::make_strings_valid_utf8(doc);  // a header or file name that is not UTF-8 (docs/analysis.md)
     fmt::print("{}\n", doc.dump(2));
     return rig::kExitOk;
   }
@@ -395,14 +409,18 @@ const bool registered = rig::cli::register_command(
      [](CLI::App& sub) -> rig::cli::Runner {
        auto o = std::make_shared<Opts>();
        sub.add_option("file", o->file, "record: CSV, or raw f32/f64 (see --format)")->required();
-       sub.add_option("--rate", o->rate_hz, "sample rate, Hz (needed without a time column)");
+       sub.add_option("--rate", o->rate_hz, "sample rate, Hz (needed without a time column)")->check(rig::cli::positive_finite());
        sub.add_option("--format", o->format, "csv, f32, f64 or auto (by extension .f32/.f64)")->capture_default_str();
        sub.add_option("--column", o->column, "CSV value column: 0-based index or header name");
        sub.add_option("--detrend", o->detrend, "trend degree: auto (F-test), 0, 1 or 2")->capture_default_str();
-       sub.add_option("--detrend-alpha", o->detrend_alpha, "level of the trend-degree F-test")->capture_default_str();
-       sub.add_option("--intervals", o->intervals, "intervals of the runs test")->capture_default_str();
-       sub.add_option("--bins", o->bins, "chi-square bins")->capture_default_str();
-       sub.add_option("--alpha", o->alpha, "level of the checks")->capture_default_str();
+       sub.add_option("--detrend-alpha", o->detrend_alpha, "level of the trend-degree F-test")
+           ->capture_default_str()
+           ->check(rig::cli::open_unit_interval());
+       sub.add_option("--intervals", o->intervals, "intervals of the runs test")
+           ->capture_default_str()
+           ->check(rig::cli::integer_in<std::size_t>(1, rig::kMaxRecordSamples));
+       sub.add_option("--bins", o->bins, "chi-square bins")->capture_default_str()->check(rig::cli::integer_in<std::size_t>(1, rig::kMaxRecordSamples));
+       sub.add_option("--alpha", o->alpha, "level of the checks")->capture_default_str()->check(rig::cli::open_unit_interval());
        sub.add_option("--models", o->models, "models to fit, e.g. \"AR(1),ARMA(2,1)\"")->capture_default_str();
        sub.add_option("--select", o->select, "model selection: paper (smallest residual variance) or bic")
            ->capture_default_str();

@@ -1,5 +1,4 @@
 // `rig export`: write a recorded stream of a run to CSV (never creates the database).
-#include <fstream>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -13,6 +12,7 @@
 #include "rig/db/results_db.hpp"
 #include "rig/db/run_json.hpp"
 #include "rig/support/errors.hpp"
+#include "rig/support/output_file.hpp"
 
 namespace {
 
@@ -41,6 +41,7 @@ const bool export_registered = rig::cli::register_command(
          } catch (const std::invalid_argument& e) {
            throw rig::InputError("--stream", std::nullopt, o->stream, e.what());
          }
+         rig::OutputCheck().database(o->db).output("--out", o->out).verify();
          auto db = open_existing(o->db);
          require_run(db, id);
          double rate_hz = 0.0;
@@ -54,14 +55,12 @@ const bool export_registered = rig::cli::register_command(
            throw rig::InputError(db.path(), std::nullopt, fmt::format("run {}", id),
                                  fmt::format("no '{}' stream recorded", o->stream));
          const auto values = db.get_stream(id, kind);
-         std::FILE* f = std::fopen(o->out.c_str(), "w");
-         if (!f) throw rig::InputError(o->out, "cannot open for writing");
-         std::unique_ptr<std::FILE, int (*)(std::FILE*)> guard(f, &std::fclose);
+         rig::AtomicOutput out("--out", o->out);  // the old file stays until the new one is complete
+         std::FILE* f = out.file();
          fmt::print(f, "index,time_s,value\n");
          for (std::size_t i = 0; i < values.size(); ++i)
            fmt::print(f, "{},{},{}\n", i, rate_hz > 0.0 ? static_cast<double>(i) / rate_hz : 0.0, values[i]);
-         if (std::ferror(f)) throw rig::InputError(o->out, "write failed");
-         if (std::fclose(guard.release()) != 0) throw rig::InputError(o->out, "write failed");
+         out.commit();
          fmt::print(stderr, "rig export: {} samples of run {} '{}' -> {}\n", values.size(), id, o->stream, o->out);
          return rig::kExitOk;
        };

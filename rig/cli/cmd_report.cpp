@@ -14,8 +14,10 @@
 #include "reports/chromium.hpp"
 #include "reports/report.hpp"
 #include "rig/cli/command.hpp"
+#include "rig/cli/db_commands.hpp"
 #include "rig/db/results_db.hpp"
 #include "rig/support/errors.hpp"
+#include "rig/support/output_file.hpp"
 
 namespace {
 
@@ -29,13 +31,7 @@ struct ReportOpts {
   std::string since;
 };
 
-void write_file(const std::string& path, const std::string& text) {
-  std::ofstream f(path, std::ios::binary | std::ios::trunc);
-  if (!f) throw rig::InputError("--out", std::nullopt, path, "cannot open for writing");
-  f << text;
-  f.close();
-  if (!f) throw rig::InputError("--out", std::nullopt, path, "write failed");
-}
+void write_file(const std::string& path, const std::string& text) { rig::write_output_file("--out", path, text); }
 
 const bool registered = rig::cli::register_command(
     {45, "report", "Write a self-contained HTML (and PDF) report of a run, or a trend report",
@@ -64,17 +60,9 @@ const bool registered = rig::cli::register_command(
          }
          rig::db::RunFilter filter;
          if (!o->scenario.empty()) filter.scenario = o->scenario;
-         if (!o->since.empty()) {
-           static const std::regex kDate(R"([0-9]{4}-[0-9]{2}-[0-9]{2}(T[0-9]{2}:[0-9]{2}(:[0-9]{2}(\.[0-9]+)?)?Z?)?)");
-           if (!std::regex_match(o->since, kDate))
-             throw rig::InputError("--since", std::nullopt, o->since, "expected YYYY-MM-DD or YYYY-MM-DDTHH:MM[:SS] (UTC)");
-           filter.since = o->since;
-         }
-         if (!std::filesystem::exists(o->db)) throw rig::InputError("--db", std::nullopt, o->db, "no such results database");
-         rig::db::OpenOptions oo;
-         oo.create = false;
-         oo.recover = false;  // a report reads; it does not change run states
-         auto db = rig::db::ResultsDb::open(o->db, oo);
+         if (!o->since.empty()) filter.since = rig::cli::parse_since(o->since);
+         rig::OutputCheck().database(o->db).output("--out", o->out).output("--pdf", o->pdf).verify();
+         auto db = rig::cli::open_existing(o->db);  // read-only: a report changes nothing
          std::string html;
          if (o->trend) {
            html = rig::reports::render_trend_report(db, filter);
@@ -91,6 +79,8 @@ const bool registered = rig::cli::register_command(
          if (!o->pdf.empty()) {
            try {
              rig::reports::render_pdf(o->out, o->pdf);
+           } catch (const rig::InputError&) {
+             throw;  // names --pdf already
            } catch (const std::runtime_error& e) {
              throw rig::InputError("--pdf", std::nullopt, o->pdf, e.what());
            }

@@ -21,6 +21,8 @@
 #include "rig/core/runner.hpp"
 #include "rig/core/scenario.hpp"
 #include "rig/support/errors.hpp"
+#include "rig/support/output_file.hpp"
+#include "rig/support/text.hpp"
 
 #ifndef RIG_VERSION_STRING
 #define RIG_VERSION_STRING "unknown"
@@ -64,11 +66,29 @@ class Progress {
   Clock::time_point start_, last_{};
 };
 
+// Refused before any run (exit 2): text that is not UTF-8, and a --junit that is the results
+// database, one of its side files, or a file a scenario reads.
+void check_run_inputs(const RunOpts& o, const std::vector<rig::core::Scenario>& scenarios) {
+  rig::require_utf8(o.operator_name, "--operator", "");
+  rig::require_utf8(o.port, "--port", "");
+  rig::db::check_database_path(o.db, true);
+  rig::OutputCheck check;
+  check.database(o.db).output("--junit", o.junit);
+  for (const auto& sc : scenarios) {
+    check.input("scenario", sc.file.string());
+    if (sc.source.kind == rig::core::SourceSpec::Kind::Replay) check.input("scenario replay file", sc.source.file.string());
+    else if (sc.source.model != "paper") check.input("scenario model file", sc.source.model);
+    if (sc.filter.model != "fit" && sc.filter.model != "paper") check.input("scenario filter model", sc.filter.model);
+  }
+  check.verify();
+}
+
 int run_command(const RunOpts& o) {
   std::vector<std::filesystem::path> args(o.scenarios.begin(), o.scenarios.end());
   auto files = rig::core::expand_scenario_paths(args);
   std::vector<rig::core::Scenario> scenarios;
   for (const auto& f : files) scenarios.push_back(rig::core::load_scenario(f, o.shared_dir));  // all valid before any runs
+  check_run_inputs(o, scenarios);
 
   rig::core::RunOptions ro;
   if (!o.port.empty()) ro.port = o.port;
@@ -137,7 +157,7 @@ int run_command(const RunOpts& o) {
       if (oc.status == RunOutcome::Status::Error && oc.failed_phase) j["failed_phase"] = rig::core::to_string(*oc.failed_phase);
       doc["runs"].push_back(j);
     }
-    fmt::print("{}\n", doc.dump(2));
+    fmt::print("{}\n", doc.dump(2, ' ', false, nlohmann::json::error_handler_t::replace));
   }
   return rig::core::exit_code_for(outcomes);
 }

@@ -9,6 +9,7 @@
 #include "rig/core/metric_registry.hpp"
 #include "rig/db/run_json.hpp"
 #include "rig/support/errors.hpp"
+#include "rig/support/output_file.hpp"
 #include "wire.h"
 
 namespace rig::core {
@@ -224,10 +225,7 @@ void JUnitSink::write(const std::string& path) const {
     x += "    </testcase>\n";
   }
   x += "  </testsuite>\n</testsuites>\n";
-  std::ofstream f(path, std::ios::binary | std::ios::trunc);
-  if (!f) throw InputError(path, "cannot write JUnit file");
-  f << x;
-  if (!f.flush()) throw InputError(path, "write failed");
+  rig::write_output_file("--junit", path, x);  // temp file + rename: never a half-written file
 }
 
 }  // namespace rig::core
