@@ -133,7 +133,7 @@ DriftModel parse_model(std::string_view toml_text, const std::string& source) {
   } catch (const toml::parse_error& e) {
     const auto line = e.source().begin.line;
     throw InputError(source, line == 0 ? std::nullopt : std::optional<std::size_t>(line), "",
-                     fmt::format("TOML syntax: {}", e.description()));
+                     fmt::format("TOML syntax: {}", rig::escape_bytes(e.description())));
   }
   const Reader r(source);
   r.only_keys(root, "", {"format", "name", "rate_hz", "arma", "trend", "source", "fit"});

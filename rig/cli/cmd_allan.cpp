@@ -138,7 +138,7 @@ const bool registered = rig::cli::register_command(
            j["rrw"] = num(rrw);
            j["units"] = {{"tau", "s"}, {"adev", u}, {"arw", arw_u}, {"arw_per_sqrt_hour", arw_h_u},
                          {"bias_instability", u}, {"rrw", rrw_u}};
-           fmt::print("{}\n", j.dump(2));
+           fmt::print("{}\n", j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace));
            return rig::kExitOk;
          }
          fmt::print("{}: column {}, {} samples at {} Hz; overlapping Allan deviation, {:.1f} % bounds (white-FM EDF)\n",

@@ -12,9 +12,14 @@
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include "wire.h"
+
 #include "rig/db/results_db.hpp"
+#include "rig/support/checked_number.hpp"
 #include "rig/support/errors.hpp"
+#include "rig/support/input_limits.hpp"
 #include "rig/support/sha256.hpp"
+#include "rig/support/text.hpp"
 
 namespace rig::core {
 namespace {
@@ -421,7 +426,8 @@ Scenario parse_scenario(const std::string& text, const fs::path& file, const fs:
   try {
     root = toml::parse(text, file.string());
   } catch (const toml::parse_error& e) {
-    throw InputError(file.string(), e.source().begin.line, "", std::string("TOML syntax: ") + std::string(e.description()));
+    throw InputError(file.string(), e.source().begin.line, "",
+                     "TOML syntax: " + rig::escape_bytes(e.description()));  // it may quote a byte that is not UTF-8
   }
   Scenario s;
   s.file = file;
