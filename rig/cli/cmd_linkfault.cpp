@@ -14,6 +14,7 @@
 #include "drivers/open_transport.hpp"
 #include "drivers/pty_endpoint.hpp"
 #include "rig/cli/command.hpp"
+#include "rig/cli/flag_checks.hpp"
 #include "rig/support/errors.hpp"
 
 namespace {
@@ -111,11 +112,12 @@ const bool registered = rig::cli::register_command(
        sub.add_option("--drop-bytes", o->drop_bytes, "probability that a byte is dropped");
        sub.add_option("--drop-frames", o->drop_frames, "probability that a frame (through its 0x00) is dropped");
        sub.add_option("--dup", o->dup, "probability that a frame is duplicated");
-       sub.add_option("--delay-ms", o->delay_ms, "delay added to every chunk, ms")->check(CLI::NonNegativeNumber);
-       sub.add_option("--stall-at-frame", o->stall_at_frame, "frame number (each direction) at which the line goes dead");
-       sub.add_option("--stall-ms", o->stall_ms, "how long the line stays dead, ms")->check(CLI::NonNegativeNumber);
-       sub.add_option("--seed", o->seed, "fault RNG seed (runs are reproducible)");
-       sub.add_option("--baud", o->baud, "baud rate for serial/tty ports (default 115200)");
+       sub.add_option("--delay-ms", o->delay_ms, "delay added to every chunk, ms")->check(rig::cli::integer_in<int>(0));
+       sub.add_option("--stall-at-frame", o->stall_at_frame, "frame number (each direction) at which the line goes dead")
+           ->check(rig::cli::integer_in<long long>(-1));
+       sub.add_option("--stall-ms", o->stall_ms, "how long the line stays dead, ms")->check(rig::cli::integer_in<int>(0));
+       sub.add_option("--seed", o->seed, "fault RNG seed (runs are reproducible)")->check(rig::cli::integer_in<unsigned long long>());
+       sub.add_option("--baud", o->baud, "baud rate for serial/tty ports (default 115200)")->check(rig::cli::integer_in<unsigned>(50, 12000000));
        sub.add_flag("--json", o->json, "print the counters as JSON on stdout at exit");
        return [o] { return run(*o); };
      }});

@@ -3,6 +3,7 @@
 // emulator), optionally wrapped in the fault injector; LinkSession handshakes, configures and
 // streams with a window of frames in flight, repairing losses by go-back-N (docs/link.md).
 #include <algorithm>
+#include <limits>
 
 #include <fmt/format.h>
 
@@ -61,8 +62,10 @@ drivers::SessionOptions session_options(const Scenario& sc, const std::string& p
   }
   so.run_timeout_ms = sc.link.run_timeout_s > 0
                           ? sc.link.run_timeout_s * 1000
-                          : static_cast<int>(60000 + (sc.link.baud > 0 ? 20.0 * 1000.0 * 10.0 * 4.0 / sc.link.baud : 0.05) *
-                                                         static_cast<double>(samples));
+                          : static_cast<int>(std::min<double>(  // a slow line and a long run: no int overflow
+                                60000 + (sc.link.baud > 0 ? 20.0 * 1000.0 * 10.0 * 4.0 / sc.link.baud : 0.05) *
+                                            static_cast<double>(samples),
+                                std::numeric_limits<int>::max()));
   // A board that reboots mid-run is a board defect to judge (board_resets), not a reason to
   // lose the run: reconfigure, RESET, restart from sample 0; a third reset aborts.
   so.restart_on_board_reset = true;

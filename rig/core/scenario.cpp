@@ -6,13 +6,12 @@
 #include <cctype>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <set>
 #include <sstream>
 
 #include <fmt/format.h>
 #include <toml++/toml.h>
-
-#include "wire.h"
 
 #include "rig/db/results_db.hpp"
 #include "rig/support/checked_number.hpp"
@@ -20,6 +19,7 @@
 #include "rig/support/input_limits.hpp"
 #include "rig/support/sha256.hpp"
 #include "rig/support/text.hpp"
+#include "wire.h"
 
 namespace rig::core {
 namespace {
@@ -107,6 +107,21 @@ class TableReader {
     if (*v < 0 || *v > 1) fail(find(key), key, fmt::format("must be a probability in [0, 1], got {}", *v));
     return *v;
   }
+  // An integer key checked for the type and range it ends up in (nothing wraps: 4294967297 is not
+  // 1 for an int); `fallback` when absent.
+  template <std::integral T>
+  T integer_in(const std::string& key, T fallback, T lo, T hi) {
+    auto v = integer(key);
+    if (!v) return fallback;
+    return rig::checked_integer<T>(*v, {file_.string(), line_of(*find(key)), qualified(key)}, lo, hi);
+  }
+  // A number key that must be finite and > 0, at most `hi`.
+  double positive_at_most(const std::string& key, double fallback, double hi) {
+    auto v = number(key);
+    if (!v) return fallback;
+    if (!(*v > 0) || *v > hi) fail(find(key), key, fmt::format("must be > 0 and <= {:g}, got {}", hi, *v));
+    return *v;
+  }
   std::int64_t integer_at_least(const std::string& key, std::int64_t fallback, std::int64_t min) {
     auto v = integer(key);
     if (!v) return fallback;
@@ -165,6 +180,49 @@ fs::path resolve_path(const std::string& value, const fs::path& scenario_file, c
   return scenario_file.parent_path() / p;
 }
 
+// ---- ranges, paths and caps (docs/scenarios.md "Limits") ----
+// Each numeric key is checked for the type it ends up in and for what the link can use, so that
+// the session's derived figures (3 x timeout_ms, run_timeout_s x 1000, 2 x stall_ms) stay in an int.
+constexpr double kMaxRateHz = 1e6;
+constexpr int kMaxLinkMs = 600'000;          // timeout_ms, delay_ms, stall_ms: 10 min
+constexpr int kMaxRunTimeoutS = 2'000'000;   // 23 days
+constexpr int kMinBaud = 50, kMaxBaud = 12'000'000;  // as drivers/open_transport.cpp accepts
+
+void read_link_numbers(TableReader& r, LinkSpec& l) {
+  l.baud = r.integer_in<int>("baud", 0, 0, kMaxBaud);
+  if (l.baud != 0 && l.baud < kMinBaud)
+    r.fail(r.find("baud"), "baud", fmt::format("must be 0 (unpaced) or {} to {}, got {}", kMinBaud, kMaxBaud, l.baud));
+  l.batch = r.integer_in<int>("batch", 128, 1, static_cast<int>(WIRE_MAX_SAMPLES));         // samples per SAMPLES frame
+  l.window = r.integer_in<int>("window", 8, 1, static_cast<int>(WIRE_REPLY_CACHE));         // frames in flight: the board's reply cache
+  l.timeout_ms = r.integer_in<int>("timeout_ms", 1000, 1, kMaxLinkMs);
+  l.run_timeout_s = r.integer_in<int>("run_timeout_s", 0, 0, kMaxRunTimeoutS);
+}
+
+// A file the scenario names must exist, be a readable regular file and be within its size cap,
+// or `rig scenario check` fails at the key's line. The message names the path, never the content.
+void check_input_path(TableReader& r, const std::string& key, const std::string& resolved, std::uint64_t max_bytes,
+                      const std::string& what) {
+  try {
+    rig::check_input_file(resolved, max_bytes, what);
+  } catch (const InputError& e) {
+    r.fail(r.find(key), key, fmt::format("{}: {}", resolved, e.reason()));
+  }
+}
+
+// The replay record exists and is within the record caps; for a raw record also its sample
+// count against offset + samples (a CSV's rows are counted when it is read).
+void check_replay_file(TableReader& r, const SourceSpec& s) {
+  check_input_path(r, "file", s.file.string(), rig::kMaxRecordFileBytes, "record file");
+  if (s.format == "csv") return;
+  std::error_code ec;
+  const auto bytes = fs::file_size(s.file, ec);
+  const std::size_t width = s.format == "f32" ? 4 : 8;
+  if (ec) return;
+  const std::size_t n = static_cast<std::size_t>(bytes / width);
+  if (s.offset >= n)
+    r.fail(r.find("offset"), "offset", fmt::format("{} is beyond the record's {} samples", s.offset, n));
+}
+
 // A unit is written into reports, CSV headers and the database: short, printable, no spaces.
 std::string read_unit(TableReader& r) {
   auto u = r.string("unit");
@@ -186,16 +244,17 @@ SourceSpec read_source(TableReader& r, const fs::path& file, const fs::path& sha
   if (s.kind == SourceSpec::Kind::Synth) {
     auto model = r.string("model");
     s.model = model.value_or("paper");
-    if (s.model != "paper") s.model = resolve_path(s.model, file, shared_dir).string();
+    if (s.model != "paper") {
+      s.model = resolve_path(s.model, file, shared_dir).string();
+      check_input_path(r, "model", s.model, rig::kMaxTextFileBytes, "model file");
+    }
     auto seed = r.integer("seed");
     if (!seed) r.fail(nullptr, "seed", "required for a synthesized source (same seed, same samples)");
     if (*seed < 0) r.fail(r.find("seed"), "seed", "must be >= 0");
     s.seed = static_cast<std::uint64_t>(*seed);
-    auto samples = r.integer("samples");
-    if (!samples) r.fail(nullptr, "samples", "required for a synthesized source");
-    if (*samples < 100) r.fail(r.find("samples"), "samples", fmt::format("must be >= 100, got {}", *samples));
-    s.samples = static_cast<std::size_t>(*samples);
-    s.rate_hz = r.positive("rate_hz", 100.0);
+    if (!r.integer("samples")) r.fail(nullptr, "samples", "required for a synthesized source");
+    s.samples = r.integer_in<std::size_t>("samples", 0, 100, rig::kMaxRunSamples);
+    s.rate_hz = r.positive_at_most("rate_hz", 100.0, kMaxRateHz);
     s.bias = r.number("bias").value_or(0.0);
     s.trend = r.number("trend").value_or(0.0);
     s.trend2 = r.number("trend2").value_or(0.0);
@@ -204,16 +263,17 @@ SourceSpec read_source(TableReader& r, const fs::path& file, const fs::path& sha
     s.file = resolve_path(r.required_string("file"), file, shared_dir);
     s.format = r.one_of("format", "csv", {"csv", "f32", "f64"});
     if (const toml::node* n = r.find("column")) {
-      if (n->is_integer()) s.column = std::to_string(n->as_integer()->get());
+      if (n->is_integer()) s.column = std::to_string(r.integer_in<std::uint32_t>("column", 0, 0, 0xFFFFFFFEu));
       else if (n->is_string()) s.column = n->as_string()->get();
       else r.fail(n, "column", "expected a column index or header name");
+      rig::check_column_text(s.column, {file.string(), line_of(*n), r.qualified("column")});
     }
-    auto rate = r.number("rate_hz");
-    if (rate && !(*rate > 0)) r.fail(r.find("rate_hz"), "rate_hz", "must be > 0");
-    s.rate_hz = rate.value_or(0.0);  // 0: from the record's time column
+    const bool rate = r.number("rate_hz").has_value();
+    s.rate_hz = r.positive_at_most("rate_hz", 0.0, kMaxRateHz);  // 0: from the record's time column
     if (s.format != "csv" && !rate) r.fail(nullptr, "rate_hz", "required for raw f32/f64 records");
-    s.samples = static_cast<std::size_t>(r.integer_at_least("samples", 0, 0));
-    s.offset = static_cast<std::size_t>(r.integer_at_least("offset", 0, 0));
+    s.samples = r.integer_in<std::size_t>("samples", 0, 0, rig::kMaxRunSamples);
+    s.offset = r.integer_in<std::size_t>("offset", 0, 0, rig::kMaxRecordSamples);
+    check_replay_file(r, s);
   }
   r.reject_unknown();
   return s;
@@ -245,7 +305,10 @@ FilterSpec read_filter(TableReader& r, const fs::path& file, const fs::path& sha
   if (form.empty()) r.fail(nullptr, "form", "required: \"paper\", \"arma\" or \"steady\"");
   f.form = form == "paper" ? FilterSpec::Form::Paper : form == "arma" ? FilterSpec::Form::Arma : FilterSpec::Form::Steady;
   f.model = r.string("model").value_or("fit");
-  if (f.model != "fit" && f.model != "paper") f.model = resolve_path(f.model, file, shared_dir).string();
+  if (f.model != "fit" && f.model != "paper") {
+    f.model = resolve_path(f.model, file, shared_dir).string();
+    check_input_path(r, "model", f.model, rig::kMaxTextFileBytes, "model file");
+  }
   f.fit = r.string("fit").value_or("ARMA(2,1)");
   // Q
   if (const toml::node* n = r.find("q")) {
@@ -288,9 +351,9 @@ FaultSpec read_faults(TableReader& r) {
   f.drop_bytes = r.probability("drop_bytes");
   f.drop_frames = r.probability("drop_frames");
   f.duplicate = r.probability("duplicate");
-  f.delay_ms = static_cast<int>(r.integer_at_least("delay_ms", 0, 0));
-  f.stall_at_frame = static_cast<long>(r.integer_at_least("stall_at_frame", -1, -1));
-  f.stall_ms = static_cast<int>(r.integer_at_least("stall_ms", 0, 0));
+  f.delay_ms = r.integer_in<int>("delay_ms", 0, 0, kMaxLinkMs);
+  f.stall_at_frame = r.integer_in<long>("stall_at_frame", -1, -1, std::numeric_limits<std::int32_t>::max());
+  f.stall_ms = r.integer_in<int>("stall_ms", 0, 0, kMaxLinkMs);
   if (f.stall_at_frame >= 0 && f.stall_ms <= 0) r.fail(nullptr, "stall_ms", "stall_at_frame needs stall_ms > 0");
   auto seed = r.integer("seed");
   if (seed && *seed < 0) r.fail(r.find("seed"), "seed", "must be >= 0");
@@ -302,13 +365,7 @@ FaultSpec read_faults(TableReader& r) {
 LinkSpec read_link(TableReader& r, const fs::path& file) {
   LinkSpec l;
   l.port = r.string("port").value_or("emulator");
-  l.baud = static_cast<int>(r.integer_at_least("baud", 0, 0));
-  l.batch = static_cast<int>(r.integer_at_least("batch", 128, 1));
-  if (l.batch > 128) r.fail(r.find("batch"), "batch", fmt::format("must be <= 128 (WIRE_MAX_SAMPLES), got {}", l.batch));
-  l.window = static_cast<int>(r.integer_at_least("window", 8, 1));
-  if (l.window > 16) r.fail(r.find("window"), "window", fmt::format("must be <= 16 (the board's reply cache), got {}", l.window));
-  l.timeout_ms = static_cast<int>(r.integer_at_least("timeout_ms", 1000, 1));
-  l.run_timeout_s = static_cast<int>(r.integer_at_least("run_timeout_s", 0, 0));
+  read_link_numbers(r, l);
   if (const toml::array* args = r.array("emulator_args")) {
     for (const auto& a : *args) {
       if (!a.is_string()) r.fail(&a, "emulator_args", "expected an array of strings");
@@ -348,7 +405,7 @@ CalibrationSpec read_calibration(TableReader& r) {
     if (!(c.value > 0)) r.fail(r.find(key), key, fmt::format("must be > 0, got {}", c.value));
   } else {
     c.rule = CalibrationSpec::Rule::Samples;
-    c.value = static_cast<double>(r.integer_at_least(key, 0, 1));
+    c.value = static_cast<double>(r.integer_in<std::size_t>(key, 0, 1, rig::kMaxRunSamples));
   }
   r.reject_unknown();
   return c;
@@ -483,6 +540,7 @@ Scenario parse_scenario(const std::string& text, const fs::path& file, const fs:
 }
 
 Scenario load_scenario(const fs::path& file, const fs::path& shared_dir) {
+  rig::check_input_file(file.string(), rig::kMaxTextFileBytes, "scenario file");
   std::ifstream in(file, std::ios::binary);
   if (!in) throw InputError(file.string(), "cannot open scenario file");
   std::ostringstream ss;

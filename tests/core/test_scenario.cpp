@@ -1,7 +1,10 @@
 // Scenario loading: the shipped files are valid, and every kind of bad input names file, line, key.
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
 #include <string>
 
 #include "rig/core/metric_registry.hpp"
@@ -134,10 +137,15 @@ TEST(Scenario, FaultProbabilitiesMustBeProbabilities) {
 }
 
 TEST(Scenario, SharedPrefixResolvesReplayPath) {
+  // The loader checks that the replay file exists: a real one under a temporary $SHARED.
+  const fs::path shared = fs::temp_directory_path() / ("rig-shared-" + std::to_string(::getpid()));
+  fs::create_directories(shared / "data");
+  { std::ofstream(shared / "data" / "x.csv") << "time_s,rate\n"; }
   std::string t = with("kind = \"synth\"\nmodel = \"paper\"\nsamples = 1000\nseed = 3",
                        "kind = \"replay\"\nfile = \"$SHARED/data/x.csv\"");
-  Scenario s = parse_scenario(t, "/a/b/t.toml", "/sh");
-  EXPECT_EQ(s.source.file, fs::path("/sh/data/x.csv"));
+  Scenario s = parse_scenario(t, "/a/b/t.toml", shared);
+  EXPECT_EQ(s.source.file, shared / "data" / "x.csv");
+  fs::remove_all(shared);
 }
 
 TEST(Scenario, TwoSidedLimitsAreOneWithinCriterion) {
