@@ -201,6 +201,7 @@ DriftModel parse_model(std::string_view toml_text, const std::string& source) {
 }
 
 DriftModel read_model_file(const std::string& path) {
+  rig::check_input_file(path, rig::kMaxTextFileBytes, "model file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, "cannot open model file");
   std::ostringstream text;

@@ -16,6 +16,8 @@
 #include <openssl/evp.h>
 
 #include "rig/support/errors.hpp"
+#include "rig/support/input_limits.hpp"
+#include "rig/support/text.hpp"
 
 namespace rig::analysis {
 namespace {
@@ -143,6 +145,16 @@ void check_rate(const std::optional<double>& rate_hz, const std::string& source)
     throw InputError(source, std::nullopt, "rate_hz", fmt::format("sample rate must be positive and finite, got {}", *rate_hz));
 }
 
+// The caps of rig/support/input_limits.hpp, before anything is read: a regular file within the
+// size limit, and for raw formats within the sample limit (CSV rows are counted as they are read).
+void check_record_limits(const std::string& path, RecordFormat format) {
+  const std::uint64_t bytes = rig::check_input_file(path, rig::kMaxRecordFileBytes, "record file");
+  const std::uint64_t width = format == RecordFormat::kF32 ? 4 : format == RecordFormat::kF64 ? 8 : 0;
+  if (width && bytes / width > rig::kMaxRecordSamples)
+    throw InputError(path, fmt::format("{} samples: more than the limit of {} samples in a record", bytes / width,
+                                       rig::kMaxRecordSamples));
+}
+
 }  // namespace
 
 RecordFormat parse_record_format(const std::string& text, const std::string& source) {
@@ -196,7 +208,8 @@ Record parse_csv_record(std::string_view text, const std::string& source, const 
           if (lower(header[i]) == lower(c)) value_col = i;
         if (!value_col) {
           std::string names;
-          for (const auto& h : header) names += (names.empty() ? "" : ", ") + h;
+          for (std::size_t i = 0; i < header.size() && i < 8; ++i) names += (i ? ", " : "") + rig::excerpt(header[i]);
+          if (header.size() > 8) names += fmt::format(", ... ({} columns)", header.size());
           throw InputError(source, header_line, "column", fmt::format("no column named '{}' (columns: {})", c, names));
         }
       }
@@ -211,7 +224,7 @@ Record parse_csv_record(std::string_view text, const std::string& source, const 
   };
 
   auto field_name = [&](std::size_t col) {
-    return header.empty() ? fmt::format("column {}", col) : fmt::format("column {} '{}'", col, header[col]);
+    return header.empty() ? fmt::format("column {}", col) : fmt::format("column {} {}", col, rig::excerpt(header[col]));
   };
 
   std::size_t line_no = 0;
@@ -253,16 +266,18 @@ Record parse_csv_record(std::string_view text, const std::string& source, const 
 
     double v = 0.0;
     if (!parse_number(fields[*value_col], v))
-      throw InputError(source, line_no, field_name(*value_col), fmt::format("not a number: '{}'", fields[*value_col]));
+      throw InputError(source, line_no, field_name(*value_col), fmt::format("not a number: {}", rig::excerpt(fields[*value_col])));
     if (!std::isfinite(v))
-      throw InputError(source, line_no, field_name(*value_col), fmt::format("NaN or Inf not allowed: '{}'", fields[*value_col]));
+      throw InputError(source, line_no, field_name(*value_col), fmt::format("NaN or Inf not allowed: {}", rig::excerpt(fields[*value_col])));
+    if (rec.values.size() == rig::kMaxRecordSamples)
+      throw InputError(source, line_no, "", fmt::format("more than the limit of {} samples in a record", rig::kMaxRecordSamples));
     rec.values.push_back(v);
     if (time_col) {
       double t = 0.0;
       if (!parse_number(fields[*time_col], t))
-        throw InputError(source, line_no, field_name(*time_col), fmt::format("not a number: '{}'", fields[*time_col]));
+        throw InputError(source, line_no, field_name(*time_col), fmt::format("not a number: {}", rig::excerpt(fields[*time_col])));
       if (!std::isfinite(t))
-        throw InputError(source, line_no, field_name(*time_col), fmt::format("NaN or Inf not allowed: '{}'", fields[*time_col]));
+        throw InputError(source, line_no, field_name(*time_col), fmt::format("NaN or Inf not allowed: {}", rig::excerpt(fields[*time_col])));
       if (!times.empty() && !(t > times.back()))
         throw InputError(source, line_no, field_name(*time_col),
                          fmt::format("time must increase strictly: {} after {}", fields[*time_col], times.back()));
@@ -307,6 +322,7 @@ Record read_record(const std::string& path, const ReadOptions& options) {
     const std::string ext = lower(std::filesystem::path(path).extension().string());
     format = ext == ".f32" ? RecordFormat::kF32 : ext == ".f64" ? RecordFormat::kF64 : RecordFormat::kCsv;
   }
+  check_record_limits(path, format);
   const std::string bytes = read_file_bytes(path);
   if (bytes.empty()) throw InputError(path, "empty file");
   Record rec;

@@ -24,11 +24,22 @@ namespace {
 namespace an = rig::analysis;
 constexpr double kGainTolerance = 1e-3;  // convergence: every gain component within this of steady state
 
-std::vector<double> gather(std::span<const double> x, const std::vector<Window>& windows) {
-  std::vector<double> out;
-  for (const auto& w : windows) out.insert(out.end(), x.begin() + static_cast<std::ptrdiff_t>(w.begin),
-                                           x.begin() + static_cast<std::ptrdiff_t>(w.end));
-  return out;
+// The samples of x in `windows`: a view when they are one stretch (a run without rate signals:
+// no copy of a long record), else a copy of the stretches end to end.
+struct Gathered {
+  std::vector<double> copy;
+  std::span<const double> view;
+};
+Gathered gather(std::span<const double> x, const std::vector<Window>& windows) {
+  Gathered g;
+  if (windows.size() == 1) {
+    g.view = x.subspan(windows[0].begin, windows[0].size());
+    return g;
+  }
+  for (const auto& w : windows) g.copy.insert(g.copy.end(), x.begin() + static_cast<std::ptrdiff_t>(w.begin),
+                                              x.begin() + static_cast<std::ptrdiff_t>(w.end));
+  g.view = g.copy;
+  return g;
 }
 
 nlohmann::json interval_json(const Interval& i) {
@@ -132,7 +143,8 @@ void score_conformance(const ScoreInput& in, const Series& s, MetricSheet& sheet
 // The paper's figures on the quiet scored samples, and the truth where it is known.
 void score_noise(const ScoreInput& in, const Series& s, MetricSheet& sheet, Scores& out) {
   const auto quiet = in.calibration.segments.quiet(in.plan.settle_samples);
-  const std::vector<double> raw = gather(s.raw, quiet), filtered = gather(s.filtered, quiet);
+  const Gathered raw_quiet = gather(s.raw, quiet), filtered_quiet = gather(s.filtered, quiet);
+  const std::span<const double> raw = raw_quiet.view, filtered = filtered_quiet.view;
   const double rate = in.source.rate_hz;
   if (raw.size() < kMinScoredSamples) {
     const std::string why = fmt::format("{} quiet scored samples, fewer than {} (rate signals and their settling "
@@ -182,7 +194,7 @@ void score_noise(const ScoreInput& in, const Series& s, MetricSheet& sheet, Scor
   std::size_t count = 0;
   for (const auto& w : quiet)
     for (std::size_t k = w.begin; k < w.end; ++k) {
-      const double t = truth.at(k, rate, in.source.signal[k]);
+      const double t = truth.at(k, rate, in.source.signal.empty() ? 0.0 : in.source.signal[k]);
       err_sum += s.filtered[k] - t;
       raw_sq += (s.raw[k] - t) * (s.raw[k] - t);
       filt_sq += (s.filtered[k] - t) * (s.filtered[k] - t);

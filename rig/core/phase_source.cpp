@@ -8,6 +8,9 @@
 #include "rig/analysis/record_io.hpp"
 #include "rig/analysis/synth.hpp"
 #include "rig/core/phases.hpp"
+#include "rig/support/input_limits.hpp"
+
+#include "c3x_float.h"
 
 namespace rig::core {
 namespace {
@@ -27,6 +30,36 @@ double signal_at(const SignalSpec& s, double t) {
       return s.amplitude * std::sin(2.0 * M_PI * s.frequency_hz * dt);
   }
   return 0.0;
+}
+
+// A replayed record within the run cap (a synthesized one is capped by the scenario loader).
+void check_run_length(const Scenario& sc, const SourceRecord& src) {
+  if (src.measured.size() > rig::kMaxRunSamples)
+    throw PhaseError(Phase::source,
+                     fmt::format("{} samples to stream: more than the limit of {} samples per run (set [source] samples "
+                                 "and offset to a part of the record)",
+                                 src.measured.size(), rig::kMaxRunSamples));
+  (void)sc;
+}
+
+// Every sample must be a value the board's single precision holds: the C3x conversion would
+// saturate a larger one (1e39 -> 3.4e38) and the board would filter, and the database store, a
+// record that is not the input. Refused with the sample index and value; never changed.
+void check_board_range(const SourceRecord& src) {
+  std::size_t outside = 0, first = 0;
+  for (std::size_t k = 0; k < src.measured.size(); ++k) {
+    unsigned flags = 0;
+    (void)c3x_from_double_flags(src.measured[k], &flags);
+    if (flags & C3X_FLAG_V) {
+      if (outside++ == 0) first = k;
+    }
+  }
+  if (outside == 0) return;
+  throw PhaseError(Phase::source,
+                   fmt::format("sample {} is {} {}: outside the range of the board's C3x single precision (about "
+                               "-3.4028237e38 to 3.4028236e38), where it would be saturated, not filtered as given; "
+                               "{} sample(s) outside in all",
+                               first, src.measured[first], src.unit, outside));
 }
 
 }  // namespace
@@ -81,7 +114,18 @@ SourceRecord source_phase(const Scenario& sc) {
       src.signal[k] += signal_at(sig, static_cast<double>(k) / src.rate_hz);
   src.measured = std::move(drift);
   for (std::size_t k = 0; k < src.measured.size(); ++k) src.measured[k] += src.signal[k];
+  check_run_length(sc, src);
+  check_board_range(src);
   return src;
+}
+
+void release_after_source(const Scenario& sc, SourceRecord& src) {
+  if (src.truth) std::vector<double>().swap(src.truth->drift);  // for tests and diagnostics; no phase reads it
+  if (sc.signals.empty()) std::vector<double>().swap(src.signal);  // all zeros
+}
+
+void release_after_plan(SourceRecord& src) {
+  std::vector<double>().swap(src.measured);  // the plan's input words are the input from here on
 }
 
 }  // namespace rig::core

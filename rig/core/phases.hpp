@@ -73,12 +73,21 @@ struct Truth {
 
 struct SourceRecord {
   std::vector<double> measured;  // what the gyro outputs: drift, bias, trend and the rate signals
-  std::vector<double> signal;    // the rate signals alone (zero where none)
+  std::vector<double> signal;    // the rate signals alone (zero where none; empty after
+                                 // release_after_source when the scenario has no rate signal)
   double rate_hz = 0.0;
   std::string unit;              // the scenario's signal unit
   std::optional<Truth> truth;    // synthesized sources only
 };
+// Throws PhaseError(source) for a sample the board's C3x single precision cannot hold (it would be
+// saturated, never filtered as given) and for more than rig::kMaxRunSamples samples.
 SourceRecord source_phase(const Scenario& scenario);
+// A run frees what no later phase reads, so a long run does not hold its samples as doubles
+// and as words at once (docs/performance.md, "Memory"): after the source phase the truth's
+// drift and an all-zero signal (left empty when the scenario has no rate signal); after the
+// plan phase `measured` (the plan's input words are the input from then on).
+void release_after_source(const Scenario& scenario, SourceRecord& source);
+void release_after_plan(SourceRecord& source);
 
 // ---- calibrate ----
 

@@ -127,11 +127,10 @@ void DatabaseSink::finish(const Scenario& sc, RunOutcome& out, const RunArtifact
       r.sample_count = static_cast<std::int64_t>(out.samples);
       r.metrics = out.metrics;
       r.criteria = out.criteria;
-      r.streams = artifacts.streams;
       r.link_stats = artifacts.link_stats;
       r.signal_unit = out.signal_unit;
       r.segments = out.segments;
-      db_.finish_run(id, r);
+      db_.finish_run(id, r, artifacts.streams);  // the streams are not copied: a long run's are large
     }
   } catch (const std::exception& e) {
     // Leave no run 'running' behind: record why it could not be stored, if the database lets us.

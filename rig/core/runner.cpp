@@ -88,10 +88,12 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& options, const Run
   };
 
   try {
-    const SourceRecord src = timed(Phase::source, [&] { return source_phase(sc); });
+    SourceRecord src = timed(Phase::source, [&] { return source_phase(sc); });
+    release_after_source(sc, src);  // memory: a long run holds its samples once (phases.hpp)
     out.samples = src.measured.size();
     const Calibration cal = timed(Phase::calibrate, [&] { return calibrate_phase(sc, src); });
     const Plan plan = timed(Phase::plan, [&] { return plan_phase(sc, src, cal); });
+    release_after_plan(src);
     out.segments = cal.segments.to_json(src.rate_hz, plan.settle_samples);
     ConnectOptions co;
     co.port = out.port;

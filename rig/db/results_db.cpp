@@ -384,6 +384,9 @@ PackedPayload pack_payload(const Stream& s, const std::string& path) {
     ~End() { deflateEnd(z); }
   } end{&z};
   PackedPayload out;
+  // Room for the whole zlib stream at once: growing by doubling would hold old and new buffers.
+  const std::size_t width = s.encoding == StreamEncoding::kF64 ? 8 : 4;
+  out.data.reserve(deflateBound(&z, static_cast<uLong>(std::min<std::size_t>(s.sample_count() * width, 1ull << 40))));
   uLong crc = crc32(0L, Z_NULL, 0);
   std::vector<unsigned char> chunk;
   unsigned char buffer[65536];
@@ -535,16 +538,33 @@ void insert_stream(sqlite3* db, const std::string& path, std::int64_t run_id, co
   if (s.encoding == StreamEncoding::kC3x32 ? !s.values.empty() : !s.words.empty())
     throw std::invalid_argument("stream: samples in the wrong field for its encoding");
   const PackedPayload packed = pack_payload(s, path);
-  Stmt st(db, path,
-          "INSERT INTO streams (run_id, kind, encoding, compression, sample_count, rate_hz, raw_bytes, crc32, data) "
-          "VALUES (?, ?, ?, 'zlib', ?, ?, ?, ?, ?) ON CONFLICT (run_id, kind) DO UPDATE SET "
-          "encoding = excluded.encoding, compression = excluded.compression, sample_count = excluded.sample_count, "
-          "rate_hz = excluded.rate_hz, raw_bytes = excluded.raw_bytes, crc32 = excluded.crc32, data = excluded.data");
-  st.bind(1, run_id).bind(2, to_string(s.kind)).bind(3, to_string(s.encoding));
-  st.bind(4, static_cast<std::int64_t>(s.sample_count())).bind(5, s.rate_hz);
-  st.bind(6, static_cast<std::int64_t>(packed.raw_bytes)).bind(7, static_cast<std::int64_t>(packed.crc));
-  st.bind_blob(8, packed.data);
-  st.run();
+  // The row gets a zeroblob of the right size and the bytes go in through incremental blob I/O:
+  // binding the blob would make SQLite build the whole record, a second copy of the stream.
+  {
+    Stmt st(db, path,
+            "INSERT INTO streams (run_id, kind, encoding, compression, sample_count, rate_hz, raw_bytes, crc32, data) "
+            "VALUES (?, ?, ?, 'zlib', ?, ?, ?, ?, zeroblob(?)) ON CONFLICT (run_id, kind) DO UPDATE SET "
+            "encoding = excluded.encoding, compression = excluded.compression, sample_count = excluded.sample_count, "
+            "rate_hz = excluded.rate_hz, raw_bytes = excluded.raw_bytes, crc32 = excluded.crc32, data = excluded.data");
+    st.bind(1, run_id).bind(2, to_string(s.kind)).bind(3, to_string(s.encoding));
+    st.bind(4, static_cast<std::int64_t>(s.sample_count())).bind(5, s.rate_hz);
+    st.bind(6, static_cast<std::int64_t>(packed.raw_bytes)).bind(7, static_cast<std::int64_t>(packed.crc));
+    st.bind(8, static_cast<std::int64_t>(packed.data.size()));
+    st.run();
+  }
+  Stmt row(db, path, "SELECT id FROM streams WHERE run_id = ? AND kind = ?");
+  row.bind(1, run_id).bind(2, to_string(s.kind));
+  if (!row.step()) throw DbError(fmt::format("results database {}: stream row missing after insert", path));
+  sqlite3_blob* blob = nullptr;
+  int rc = sqlite3_blob_open(db, "main", "streams", "data", row.i64(0), 1, &blob);
+  if (rc != SQLITE_OK) fail(db, path, "open stream blob", rc);
+  constexpr std::size_t kChunk = 1 << 20;
+  for (std::size_t off = 0; off < packed.data.size() && rc == SQLITE_OK; off += kChunk)
+    rc = sqlite3_blob_write(blob, packed.data.data() + off, static_cast<int>(std::min(kChunk, packed.data.size() - off)),
+                            static_cast<int>(off));
+  const int closed = sqlite3_blob_close(blob);
+  if (rc != SQLITE_OK) fail(db, path, "write stream blob", rc);
+  if (closed != SQLITE_OK) fail(db, path, "close stream blob", closed);
 }
 
 const char* kRunSelect =
