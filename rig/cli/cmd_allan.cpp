@@ -1,5 +1,7 @@
 // `rig allan FILE`: overlapping Allan deviation of a rate record, with the IEEE 952 read-off.
 #include <algorithm>
+#include <limits>
+#include <span>
 #include <cmath>
 #include <optional>
 #include <memory>
@@ -13,6 +15,8 @@
 #include "rig/analysis/allan.hpp"
 #include "rig/analysis/record_io.hpp"
 #include "rig/cli/command.hpp"
+#include "rig/cli/flag_checks.hpp"
+#include "rig/support/checked_number.hpp"
 #include "rig/support/errors.hpp"
 
 namespace {
@@ -70,6 +74,40 @@ std::string rate_units(const Opts& o, const std::string& column) {
   return "units/s";
 }
 
+// Overflow or underflow of double precision is an error, never an "inf" or "0" printed as a
+// result: the samples' spread about their mean must lie in [kMinSpread, kMaxSpread] (a constant
+// record, spread 0, has Allan deviation 0 and passes), and every point must come out finite and
+// not subnormal. Squares of phase differences overflow near 1e154 and underflow near 1e-154, less
+// the record's length; the limits leave room for 5e7 samples (docs/allan.md).
+constexpr double kMaxSpread = 1e100, kMinSpread = 1e-100;
+void check_allan_range(const std::string& file, std::span<const double> y, const ra::AllanCurve& curve) {
+  long double sum = 0.0L;
+  for (double v : y) sum += v;
+  const double mean = static_cast<double>(sum / static_cast<long double>(y.size()));
+  double spread = 0.0;
+  std::size_t at = 0;
+  for (std::size_t i = 0; i < y.size(); ++i)
+    if (std::abs(y[i] - mean) > spread) spread = std::abs(y[i] - mean), at = i;
+  if (!std::isfinite(mean) || spread > kMaxSpread)
+    throw rig::InputError(file, std::nullopt, fmt::format("sample {}", at),
+                          fmt::format("value {} lies {} from the mean {}: the Allan deviation would overflow double "
+                                      "precision (spread about the mean must be at most {:g}; rescale the record)",
+                                      y[at], spread, mean, kMaxSpread));
+  if (spread > 0.0 && spread < kMinSpread)
+    throw rig::InputError(file, fmt::format("the samples differ from their mean by at most {}: the Allan deviation would "
+                                            "underflow double precision (spread must be at least {:g}; rescale the record)",
+                                            spread, kMinSpread));
+  for (const auto& p : curve.points) {
+    const bool bad = !std::isfinite(p.adev) || !std::isfinite(p.lo) || !std::isfinite(p.hi);
+    const bool subnormal = p.adev != 0.0 && std::abs(p.adev) < std::numeric_limits<double>::min();
+    if (bad || subnormal)
+      throw rig::InputError(file, fmt::format("Allan deviation at tau = {} s is {} ({}): the computation {} double "
+                                              "precision; rescale the record",
+                                              p.tau_s, p.adev, bad ? "not finite" : "subnormal",
+                                              bad ? "overflowed" : "underflowed"));
+  }
+}
+
 nlohmann::json num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
 const bool registered = rig::cli::register_command(
@@ -77,7 +115,8 @@ const bool registered = rig::cli::register_command(
      [](CLI::App& sub) -> rig::cli::Runner {
        auto o = std::make_shared<Opts>();
        sub.add_option("file", o->file, "record: CSV, .f32 or .f64")->required();
-       sub.add_option("--rate", o->rate_hz, "sample rate in Hz (needed for raw formats / CSV without time)");
+       sub.add_option("--rate", o->rate_hz, "sample rate in Hz (needed for raw formats / CSV without time)")
+           ->check(rig::cli::positive_finite());
        sub.add_option("--format", o->format, "csv, f32, f64 or auto (by extension)")->capture_default_str();
        sub.add_option("--column", o->column, "CSV value column: 0-based index or header name");
        sub.add_option("--taus", o->taus, "octave, decade (1,2,4 per decade), all, or factors like 1,10,100")
@@ -86,6 +125,7 @@ const bool registered = rig::cli::register_command(
        sub.add_option("--confidence", o->confidence, "two-sided confidence of the bounds")->capture_default_str();
        sub.add_flag("--json", o->json, "print JSON instead of a table");
        return [o] {
+         if (o->column) rig::check_column_text(*o->column, {"--column", {}, ""});
          ra::ReadOptions ro;
          ro.format = ra::parse_record_format(o->format);
          ro.column = o->column;
@@ -100,6 +140,7 @@ const bool registered = rig::cli::register_command(
          } catch (const std::invalid_argument& e) {
            throw rig::InputError(o->file, e.what());
          }
+         check_allan_range(o->file, rec.values, curve);
          const auto terms = ra::read_noise_terms(curve);
          const std::string u = rate_units(*o, rec.column);
          const bool per_s = u.size() > 2 && u.compare(u.size() - 2, 2, "/s") == 0;
