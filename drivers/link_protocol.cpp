@@ -396,8 +396,9 @@ void StreamProtocol::on_tick(LinkTime now) {
   // batch waits behind window-1 others; timing it from its send would fire falsely.
   if (b.state == Batch::in_flight && ms_between(std::max(b.sent, last_progress_), now) > rto_.rto_ms()) {
     if (b.sends >= plan_.max_transmissions) {
-      fail(ErrorKind::timeout, fmt::format("board not answering: SAMPLES at sample index {} sent {} times without a reply; link {}",
-                                           samples_done(), b.sends, plan_.link));
+      fail(ErrorKind::timeout, fmt::format("board not answering: SAMPLES at sample index {} sent {} times without a "
+                                           "reply{}; link {}",
+                                           samples_done(), b.sends, malformed_note(), plan_.link));
       return;
     }
     ++stats_.timeouts;
@@ -405,8 +406,8 @@ void StreamProtocol::on_tick(LinkTime now) {
   }
   if (awaiting_reply() && ms_between(silence_from_, now) > plan_.link_timeout_ms) {
     fail(ErrorKind::timeout, fmt::format("board stopped answering: no valid frame for {} ms; output complete through "
-                                         "sample index {} of {}; link {}",
-                                         plan_.link_timeout_ms, samples_done(), in_.size(), plan_.link));
+                                         "sample index {} of {}{}; link {}",
+                                         plan_.link_timeout_ms, samples_done(), in_.size(), malformed_note(), plan_.link));
   }
 }
 
@@ -433,17 +434,43 @@ void StreamProtocol::on_frame(const wire_frame& f, LinkTime now) {
   ++stats_.unexpected_frames;
 }
 
+std::string StreamProtocol::malformed_note() const {
+  if (malformed_replies_ == 0) return {};
+  return fmt::format(" ({} malformed replies in all, last: {})", malformed_replies_, last_malformed_);
+}
+
+void StreamProtocol::malformed_reply(std::string why) {
+  ++stats_.unexpected_frames;
+  ++malformed_replies_;
+  last_malformed_ = std::move(why);
+  if (++malformed_in_a_row_ < kMalformedRepliesInARow) return;
+  fail(ErrorKind::protocol,
+       fmt::format("the board's replies are malformed: {} FILTERED replies in a row do not fit the SAMPLES they answer "
+                   "(last: {}); output complete through sample index {} of {}; link {}",
+                   malformed_in_a_row_, last_malformed_, samples_done(), in_.size(), plan_.link));
+}
+
 void StreamProtocol::on_filtered(const wire_frame& f, const TxRecord* rec, LinkTime now) {
   wire_filtered m{};
-  if (!rec || wire_unpack_filtered(&f, &m) != WIRE_OK || m.first_index % plan_.batch_samples != 0) {
+  if (!rec) {  // answers no transmission of this attempt: late, or from before a restart
     ++stats_.unexpected_frames;
     return;
   }
+  const int unpacked = wire_unpack_filtered(&f, &m);
+  const std::size_t asked = samples_through(rec->batch);
+  const auto wrong = [&](const std::string& what) {
+    malformed_reply(fmt::format("FILTERED seq {} answering SAMPLES at sample index {} (count {}): {}", f.seq, asked,
+                                count_of(rec->batch), what));
+  };
+  if (unpacked != WIRE_OK) return wrong(fmt::format("does not unpack ({}, payload length {})", wire_result_name(unpacked), f.len));
+  if (m.first_index % plan_.batch_samples != 0)
+    return wrong(fmt::format("first_index {} is no batch boundary (batch {} samples)", m.first_index, plan_.batch_samples));
   const std::size_t batch = m.first_index / plan_.batch_samples;
-  if (batch >= batches_.size() || m.count != count_of(batch)) {
-    ++stats_.unexpected_frames;
-    return;
-  }
+  if (batch >= batches_.size())
+    return wrong(fmt::format("first_index {} is beyond the run's {} samples", m.first_index, in_.size()));
+  if (m.count != count_of(batch))
+    return wrong(fmt::format("count {} where the batch at sample index {} has {}", m.count, m.first_index, count_of(batch)));
+  malformed_in_a_row_ = 0;
   // Every transmission has its own seq and the reply echoes it, so a retransmission's RTT is
   // unambiguous (Karn's problem does not arise): every matched reply is a sample.
   if (rec->batch == batch) {

@@ -246,6 +246,12 @@ class StreamProtocol {
   void fail(ErrorKind kind, std::string message);
   void board_reset(const std::string& why, std::uint32_t new_boot_count);
   void on_filtered(const wire_frame& f, const TxRecord* rec, LinkTime now);
+  // A FILTERED reply to one of this attempt's transmissions that does not fit it: counted, and
+  // kMalformedRepliesInARow of them with no good reply between fail the stream at once (a CRC-
+  // valid frame that does not fit is a board bug, not line noise, and retrying will not help).
+  void malformed_reply(std::string why);
+  std::string malformed_note() const;  // " (N malformed replies in all, last: ...)" for a timeout's message
+  static constexpr unsigned kMalformedRepliesInARow = 4;
   void on_nak(const wire_frame& f, const TxRecord* rec);
   void on_error(const wire_frame& f, const TxRecord* rec);
 
@@ -269,6 +275,9 @@ class StreamProtocol {
   LinkTime silence_from_;   // last valid frame, or the send that started a wait for replies
 
   LinkStats stats_;
+  unsigned malformed_in_a_row_ = 0;
+  std::uint64_t malformed_replies_ = 0;
+  std::string last_malformed_;
   std::vector<double> rtts_;
   std::uint64_t cycles_sum_ = 0, cycles_n_ = 0;
 };

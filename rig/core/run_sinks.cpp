@@ -146,8 +146,12 @@ void DatabaseSink::finish(const Scenario& sc, RunOutcome& out, const RunArtifact
 // ---- console ----
 
 std::string verdict_text(const RunOutcome& o) {
-  std::string t = fmt::format("\n{}  {}  run {}  ({} samples, {:.2f} s{}{})\n", status_word(o.status), o.scenario, o.run_id,
-                              o.samples, o.duration_s, o.board.empty() ? "" : ", ", o.board);
+  // Only what the board processed counts as done: an error before or during the stream says so.
+  const std::string samples = o.samples_streamed == o.samples
+                                  ? fmt::format("{} samples", o.samples)
+                                  : fmt::format("{} of {} samples streamed", o.samples_streamed, o.samples);
+  std::string t = fmt::format("\n{}  {}  run {}  ({}, {:.2f} s{}{})\n", status_word(o.status), o.scenario, o.run_id,
+                              samples, o.duration_s, o.board.empty() ? "" : ", ", o.board);
   for (const auto& n : o.notes) t += fmt::format("  note: {}\n", n);
   t += segments_text(o.segments);
   if (!o.criteria.empty()) {

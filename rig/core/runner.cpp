@@ -105,6 +105,7 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& options, const Run
     phase = Phase::record;
     for (RunSink* sink : env.sinks) sink->begin(sc, RunStart{co.port, link.board});
     const Capture cap = timed(Phase::stream, [&] { return stream_phase(link, plan, options.progress); });
+    out.samples_streamed = cap.stopped.empty() ? cap.output_words.size() : cap.valid_samples;
     Scores scores = timed(Phase::score, [&] {
       return score_phase(ScoreInput{sc, src, cal, plan, cap, link.board});
     });

@@ -53,7 +53,8 @@ struct RunOutcome {
   std::vector<rig::db::CriterionRecord> criteria;
   Table2 table2;
   double duration_s = 0;
-  std::size_t samples = 0;
+  std::size_t samples = 0;            // the source record's samples (what the run was to stream)
+  std::size_t samples_streamed = 0;   // of those, the board's output received (the console says so)
   std::string port;                   // the port the run used (--port or the scenario's)
   std::string board;                  // one line: id, firmware, float format
   std::string signal_unit;
