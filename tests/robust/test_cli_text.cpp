@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli.hpp"
+#include "rig/support/text.hpp"
 
 using namespace robust;
 
@@ -89,4 +90,25 @@ TEST(Text, AScenarioThatIsNotUtf8IsRefusedWithItsLine) {
   EXPECT_EQ(c.code, 2) << c.all();
   EXPECT_NE(c.err.find("bad.toml:1"), std::string::npos) << c.err;
   EXPECT_EQ(c.err.find('\xFF'), std::string::npos) << "the message shows the bad byte escaped, not raw";
+}
+
+TEST(Text, InputsThatHitKnownTomlPlusPlusFaultsEndInASyntaxError) {
+  // toml++ 3.3.0 (Debian) breaks a precondition on "[[[1]]]" (upstream PR #301) and reaches an
+  // unreachable branch on most non-ASCII code points where it looks for whitespace (issue #295):
+  // the rig must still say "TOML syntax" at the line, exit 2 (tests/fuzz/CMakeLists.txt).
+  // The last case is valid TOML (a line-ending backslash, then U+00A7): the string is read as
+  // written and the scenario is refused for what it lacks.
+  Workdir d;
+  struct Case {
+    std::string text, why;
+  };
+  for (const Case& c : {Case{"[[[1]]]\n", "t.toml:1: TOML syntax"}, Case{"name = \"x\"\n[\n[source]\n", "TOML syntax"},
+                        Case{tiny_scenario() + "bias2 = 2.5\xC2\xB0\n", "t.toml:16: TOML syntax"},
+                        Case{"a = 1 \xD0\x96\n", "t.toml:1: TOML syntax"},
+                        Case{"s = \"\"\"\\\n\xC2\xA7\"\"\"\n", "name: required string is missing"}}) {
+    d.write("t.toml", c.text);
+    const Cmd r = d.rig("scenario check t.toml");
+    EXPECT_EQ(r.code, 2) << rig::escape_bytes(c.text) << "\n" << r.all();
+    EXPECT_NE(r.err.find(c.why), std::string::npos) << r.err;
+  }
 }
