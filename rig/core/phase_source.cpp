@@ -57,7 +57,7 @@ void check_board_range(const SourceRecord& src) {
   if (outside == 0) return;
   throw PhaseError(Phase::source,
                    fmt::format("sample {} is {} {}: outside the range of the board's C3x single precision (about "
-                               "-3.4028237e38 to 3.4028236e38), where it would be saturated, not filtered as given; "
+                               "-3.40282367e38 to 3.40282347e38), where it would be saturated, not filtered as given; "
                                "{} sample(s) outside in all",
                                first, src.measured[first], src.unit, outside));
 }
