@@ -11,6 +11,9 @@
 #include "rig/analysis/record_io.hpp"
 #include "rig/analysis/synth.hpp"
 #include "rig/support/errors.hpp"
+#include "rig/support/input_limits.hpp"
+#include "rig/support/output_file.hpp"
+#include "rig/support/text.hpp"
 
 namespace rig::analysis {
 namespace {
@@ -130,7 +133,7 @@ DriftModel parse_model(std::string_view toml_text, const std::string& source) {
   } catch (const toml::parse_error& e) {
     const auto line = e.source().begin.line;
     throw InputError(source, line == 0 ? std::nullopt : std::optional<std::size_t>(line), "",
-                     fmt::format("TOML syntax: {}", e.description()));
+                     fmt::format("TOML syntax: {}", rig::escape_bytes(e.description())));
   }
   const Reader r(source);
   r.only_keys(root, "", {"format", "name", "rate_hz", "arma", "trend", "source", "fit"});
@@ -198,6 +201,7 @@ DriftModel parse_model(std::string_view toml_text, const std::string& source) {
 }
 
 DriftModel read_model_file(const std::string& path) {
+  rig::check_input_file(path, rig::kMaxTextFileBytes, "model file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, "cannot open model file");
   std::ostringstream text;
@@ -250,11 +254,7 @@ std::string format_model(const DriftModel& m) {
 }
 
 void write_model_file(const std::string& path, const DriftModel& model) {
-  const std::string text = format_model(model);
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) throw InputError(path, "cannot write model file");
-  out << text;
-  if (!out) throw InputError(path, "write error");
+  rig::write_output_file("model file", path, format_model(model));  // temp file + rename: never half written
 }
 
 }  // namespace rig::analysis

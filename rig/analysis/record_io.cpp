@@ -16,6 +16,8 @@
 #include <openssl/evp.h>
 
 #include "rig/support/errors.hpp"
+#include "rig/support/input_limits.hpp"
+#include "rig/support/text.hpp"
 
 namespace rig::analysis {
 namespace {
@@ -295,6 +297,16 @@ struct Column {
   std::string nonfinite_text;
 };
 
+// The caps of rig/support/input_limits.hpp, before anything is read: a regular file within the
+// size limit, and for raw formats within the sample limit (CSV rows are counted as they are read).
+void check_record_limits(const std::string& path, RecordFormat format) {
+  const std::uint64_t bytes = rig::check_input_file(path, rig::kMaxRecordFileBytes, "record file");
+  const std::uint64_t width = format == RecordFormat::kF32 ? 4 : format == RecordFormat::kF64 ? 8 : 0;
+  if (width && bytes / width > rig::kMaxRecordSamples)
+    throw InputError(path, fmt::format("{} samples: more than the limit of {} samples in a record", bytes / width,
+                                       rig::kMaxRecordSamples));
+}
+
 }  // namespace
 
 RecordFormat parse_record_format(const std::string& text, const std::string& source) {
@@ -422,6 +434,8 @@ Record parse_csv_record(std::string_view text, const std::string& source, const 
           col.nonfinite_text = std::string(fields[c]);
         }
         if (!col.values.empty() && !(v > col.values.back())) col.increasing = false;
+        if (col.values.size() == rig::kMaxRecordSamples)
+          throw InputError(source, line_no, "", fmt::format("more than the limit of {} samples in a record", rig::kMaxRecordSamples));
         col.values.push_back(v);
       }
       row_lines.push_back(line_no);
@@ -435,14 +449,14 @@ Record parse_csv_record(std::string_view text, const std::string& source, const 
     }
 
     auto field_name = [&](std::size_t col) {
-      return header.empty() ? fmt::format("column {}", col) : fmt::format("column {} '{}'", col, header[col]);
+      return header.empty() ? fmt::format("column {}", col) : fmt::format("column {} {}", col, rig::excerpt(header[col]));
     };
     auto require_numeric = [&](std::size_t c) {
       const Column& col = cols[c];
       if (col.bad_line && (col.nonfinite_line == 0 || col.bad_line < col.nonfinite_line))
-        throw InputError(source, col.bad_line, field_name(c), fmt::format("not a number: '{}'", col.bad_text));
+        throw InputError(source, col.bad_line, field_name(c), fmt::format("not a number: {}", rig::excerpt(col.bad_text)));
       if (col.nonfinite_line)
-        throw InputError(source, col.nonfinite_line, field_name(c), fmt::format("NaN or Inf not allowed: '{}'", col.nonfinite_text));
+        throw InputError(source, col.nonfinite_line, field_name(c), fmt::format("NaN or Inf not allowed: {}", rig::excerpt(col.nonfinite_text)));
     };
 
     // The value column the user asked for, if any.
@@ -465,7 +479,8 @@ Record parse_csv_record(std::string_view text, const std::string& source, const 
           if (lower(header[i]) == lower(c)) value_col = i;
         if (!value_col) {
           std::string names;
-          for (const auto& h : header) names += (names.empty() ? "" : ", ") + h;
+          for (std::size_t i = 0; i < header.size() && i < 8; ++i) names += (i ? ", " : "") + rig::excerpt(header[i]);
+          if (header.size() > 8) names += fmt::format(", ... ({} columns)", header.size());
           throw InputError(source, header_line, "column", fmt::format("no column named '{}' (columns: {})", c, names));
         }
       }
@@ -556,7 +571,8 @@ Record parse_csv_record(std::string_view text, const std::string& source, const 
       rec.rate_hz = *options.rate_hz;
     } else {
       std::string names;
-      for (const auto& h : header) names += (names.empty() ? "" : ", ") + h;
+      for (std::size_t i = 0; i < header.size() && i < 8; ++i) names += (i ? ", " : "") + rig::excerpt(header[i]);
+      if (header.size() > 8) names += fmt::format(", ... ({} columns)", header.size());
       throw InputError(source, fmt::format(
           "no sample rate: the file has no time column ({}no column named time/t/timestamp and none increasing at a regular "
           "step); add --rate HZ, the sample rate in Hz{}",
@@ -572,6 +588,7 @@ Record read_record(const std::string& path, const ReadOptions& options) {
     const std::string ext = lower(std::filesystem::path(path).extension().string());
     format = ext == ".f32" ? RecordFormat::kF32 : ext == ".f64" ? RecordFormat::kF64 : RecordFormat::kCsv;
   }
+  check_record_limits(path, format);
   const std::string bytes = read_file_bytes(path);
   if (bytes.empty()) throw InputError(path, "empty file");
   Record rec;

@@ -10,6 +10,7 @@
 #include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
+#include <limits>
 #include <cmath>
 #include <optional>
 #include <memory>
@@ -23,7 +24,10 @@
 #include "rig/analysis/allan.hpp"
 #include "rig/analysis/record_io.hpp"
 #include "rig/cli/command.hpp"
+#include "rig/cli/flag_checks.hpp"
+#include "rig/support/checked_number.hpp"
 #include "rig/support/errors.hpp"
+#include "rig/support/input_limits.hpp"
 
 namespace {
 
@@ -80,6 +84,41 @@ std::string rate_units(const Opts& o, const std::string& column) {
   return "units/s";
 }
 
+// Overflow or underflow of double precision is an error, never an "inf" or "0" printed as a
+// result: the samples' spread about their mean must lie in [kMinSpread, kMaxSpread] (a constant
+// record, spread 0, has Allan deviation 0 and passes), and every point must come out finite and
+// not subnormal. Squares of phase differences overflow near 1e154 and underflow near 1e-154, less
+// the record's length; the limits leave room for 5e7 samples (docs/allan.md).
+constexpr double kMaxSpread = 1e100, kMinSpread = 1e-100;
+template <typename Sample>  // double from a CSV, float or double mapped from a raw record
+void check_allan_range(const std::string& file, std::span<const Sample> y, const ra::AllanCurve& curve) {
+  long double sum = 0.0L;
+  for (double v : y) sum += v;
+  const double mean = static_cast<double>(sum / static_cast<long double>(y.size()));
+  double spread = 0.0;
+  std::size_t at = 0;
+  for (std::size_t i = 0; i < y.size(); ++i)
+    if (std::abs(y[i] - mean) > spread) spread = std::abs(y[i] - mean), at = i;
+  if (!std::isfinite(mean) || spread > kMaxSpread)
+    throw rig::InputError(file, std::nullopt, fmt::format("sample {}", at),
+                          fmt::format("value {} lies {} from the mean {}: the Allan deviation would overflow double "
+                                      "precision (spread about the mean must be at most {:g}; rescale the record)",
+                                      y[at], spread, mean, kMaxSpread));
+  if (spread > 0.0 && spread < kMinSpread)
+    throw rig::InputError(file, fmt::format("the samples differ from their mean by at most {}: the Allan deviation would "
+                                            "underflow double precision (spread must be at least {:g}; rescale the record)",
+                                            spread, kMinSpread));
+  for (const auto& p : curve.points) {
+    const bool bad = !std::isfinite(p.adev) || !std::isfinite(p.lo) || !std::isfinite(p.hi);
+    const bool subnormal = p.adev != 0.0 && std::abs(p.adev) < std::numeric_limits<double>::min();
+    if (bad || subnormal)
+      throw rig::InputError(file, fmt::format("Allan deviation at tau = {} s is {} ({}): the computation {} double "
+                                              "precision; rescale the record",
+                                              p.tau_s, p.adev, bad ? "not finite" : "subnormal",
+                                              bad ? "overflowed" : "underflowed"));
+  }
+}
+
 nlohmann::json num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
 
@@ -127,6 +166,7 @@ nlohmann::json term_json(const ra::NoiseTerm& t, double scale = 1.0) {
 }
 
 int run(const Opts& o) {
+  if (o.column) rig::check_column_text(*o.column, {"--column", {}, ""});
   if (!(o.confidence > 0.0 && o.confidence < 1.0))
     throw rig::InputError("--confidence", std::nullopt, fmt::format("{}", o.confidence), "must be in (0, 1)");
   ra::RecordFormat format = ra::parse_record_format(o.format);
@@ -148,7 +188,7 @@ int run(const Opts& o) {
       curve = ra::allan_deviation(samples, rate, factors, o.confidence);
     } catch (const std::invalid_argument& e) {
       throw rig::InputError(o.file, e.what());
-    }
+    }    check_allan_range(o.file, samples, curve);
   };
   if (format == ra::RecordFormat::kCsv) {
     ra::ReadOptions ro;
@@ -166,6 +206,8 @@ int run(const Opts& o) {
     if (!o.rate_hz) throw rig::InputError(o.file, fmt::format("no sample rate: a raw {} record needs the rate; add --rate HZ", name));
     if (!(*o.rate_hz > 0.0) || !std::isfinite(*o.rate_hz))
       throw rig::InputError(o.file, std::nullopt, "rate_hz", fmt::format("sample rate must be positive and finite, got {}", *o.rate_hz));
+    // Mapped, not copied: the cap is the file's size (rig/support/input_limits.hpp).
+    rig::check_input_file(o.file, rig::kMaxRecordFileBytes, "record file");
     const MappedFile file(o.file);
     if (file.size() == 0) throw rig::InputError(o.file, "empty file");
     if (file.size() % size != 0)
@@ -228,7 +270,7 @@ int run(const Opts& o) {
                   {"rrw", term_json(terms.rrw)}};
     j["units"] = {{"tau", "s"}, {"adev", u}, {"arw", arw_u}, {"arw_per_sqrt_hour", arw_h_u},
                   {"bias_instability", u}, {"rrw", rrw_u}};
-    fmt::print("{}\n", j.dump(2));
+    fmt::print("{}\n", j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace));
     return rig::kExitOk;
   }
   fmt::print("{}: column {}, {} samples at {} Hz; overlapping Allan deviation, {:.1f} % bounds (EDF by noise type)\n",
@@ -269,7 +311,8 @@ const bool registered = rig::cli::register_command(
      [](CLI::App& sub) -> rig::cli::Runner {
        auto o = std::make_shared<Opts>();
        sub.add_option("file", o->file, "record: CSV, .f32 or .f64")->required();
-       sub.add_option("--rate", o->rate_hz, "sample rate in Hz (needed for raw formats / CSV without time)");
+       sub.add_option("--rate", o->rate_hz, "sample rate in Hz (needed for raw formats / CSV without time)")
+           ->check(rig::cli::positive_finite());
        sub.add_option("--format", o->format, "csv, f32, f64 or auto (by extension)")->capture_default_str();
        sub.add_option("--column", o->column, "CSV value column: 0-based index or header name");
        sub.add_option("--taus", o->taus, "octave, decade (1,2,4 per decade), all, or factors like 1,10,100")

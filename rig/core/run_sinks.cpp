@@ -9,6 +9,7 @@
 #include "rig/core/metric_registry.hpp"
 #include "rig/db/run_json.hpp"
 #include "rig/support/errors.hpp"
+#include "rig/support/output_file.hpp"
 
 namespace rig::core {
 namespace {
@@ -155,12 +156,11 @@ void DatabaseSink::finish(const Scenario& sc, RunOutcome& out, const RunArtifact
       r.sample_count = static_cast<std::int64_t>(out.samples);
       r.metrics = out.metrics;
       r.criteria = out.criteria;
-      r.streams = artifacts.streams;
       r.link_stats = artifacts.link_stats;
       r.signal_unit = out.signal_unit;
       r.segments = out.segments;
       r.duration_s = out.duration_s;
-      db_.finish_run(id, r);
+      db_.finish_run(id, r, artifacts.streams);  // the streams are not copied: a long run's are large
     }
   } catch (const std::exception& e) {
     // Leave no run 'running' behind: record why it could not be stored, if the database lets us.
@@ -176,8 +176,12 @@ void DatabaseSink::finish(const Scenario& sc, RunOutcome& out, const RunArtifact
 // ---- console ----
 
 std::string verdict_text(const RunOutcome& o) {
-  std::string t = fmt::format("\n{}  {}  run {}  ({} samples, {:.2f} s{}{})\n", status_word(o.status), o.scenario, o.run_id,
-                              o.samples, o.duration_s, o.board.empty() ? "" : ", ", o.board);
+  // Only what the board processed counts as done: an error before or during the stream says so.
+  const std::string samples = o.samples_streamed == o.samples
+                                  ? fmt::format("{} samples", o.samples)
+                                  : fmt::format("{} of {} samples streamed", o.samples_streamed, o.samples);
+  std::string t = fmt::format("\n{}  {}  run {}  ({}, {:.2f} s{}{})\n", status_word(o.status), o.scenario, o.run_id,
+                              samples, o.duration_s, o.board.empty() ? "" : ", ", o.board);
   for (const auto& n : o.notes) t += fmt::format("  note: {}\n", n);
   t += segments_text(o.segments);
   if (const std::string model = model_summary(o.metrics); !model.empty()) t += fmt::format("  model:   {}\n", model);
@@ -256,10 +260,7 @@ void JUnitSink::write(const std::string& path) const {
     x += "    </testcase>\n";
   }
   x += "  </testsuite>\n</testsuites>\n";
-  std::ofstream f(path, std::ios::binary | std::ios::trunc);
-  if (!f) throw InputError(path, "cannot write JUnit file");
-  f << x;
-  if (!f.flush()) throw InputError(path, "write failed");
+  rig::write_output_file("--junit", path, x);  // temp file + rename: never a half-written file
 }
 
 }  // namespace rig::core

@@ -78,10 +78,12 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& options, const Run
   };
 
   try {
-    const SourceRecord src = timed(Phase::source, [&] { return source_phase(sc); });
+    SourceRecord src = timed(Phase::source, [&] { return source_phase(sc); });
+    release_after_source(sc, src);  // memory: a long run holds its samples once (phases.hpp)
     out.samples = src.measured.size();
     const Calibration cal = timed(Phase::calibrate, [&] { return calibrate_phase(sc, src); });
     const Plan plan = timed(Phase::plan, [&] { return plan_phase(sc, src, cal); });
+    release_after_plan(src);
     out.segments = cal.segments.to_json(src.rate_hz, plan.settle_samples);
     ConnectOptions co;
     co.port = out.port;
@@ -94,6 +96,7 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& options, const Run
     phase = Phase::record;
     for (RunSink* sink : env.sinks) sink->begin(sc, RunStart{co.port, link.board});
     const Capture cap = timed(Phase::stream, [&] { return stream_phase(link, plan, options.progress); });
+    out.samples_streamed = cap.stopped.empty() ? cap.output_words.size() : cap.valid_samples;
     Scores scores = timed(Phase::score, [&] {
       return score_phase(ScoreInput{sc, src, cal, plan, cap, link.board});
     });

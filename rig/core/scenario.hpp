@@ -171,10 +171,14 @@ void apply_replay_override(Scenario& scenario, const ReplayOverride& o);
 
 // Loads and validates one scenario file. Throws rig::InputError (file, line, key, reason).
 // `shared_dir` replaces a leading "$SHARED/" in replay paths.
+// `record`: whether the replay record the scenario names is checked here (exists, readable,
+// within its caps). `rig run --record FILE` defers it: the scenario's own record need not exist
+// when another replaces it, and apply_replay_override checks FILE instead.
+enum class RecordCheck { at_load, deferred };
 Scenario load_scenario(const std::filesystem::path& file,
-                       const std::filesystem::path& shared_dir = {});
+                       const std::filesystem::path& shared_dir = {}, RecordCheck record = RecordCheck::at_load);
 Scenario parse_scenario(const std::string& text, const std::filesystem::path& file,
-                        const std::filesystem::path& shared_dir = {});
+                        const std::filesystem::path& shared_dir = {}, RecordCheck record = RecordCheck::at_load);
 
 // Scenario files under a directory (*.toml, sorted by name; not recursive), or the file itself.
 std::vector<std::filesystem::path> expand_scenario_paths(const std::vector<std::filesystem::path>& args);

@@ -279,7 +279,7 @@ TEST_F(RecordIo, TimeColumnRecognisedByBeingMonotonic) {
 
 TEST_F(RecordIo, NoTimeColumnSaysWhichFlagToAdd) {
   const auto path = write("xyz.csv", "gyro_x_dps,gyro_y_dps\n0.05,0.1\n-0.05,0.15\n0.0,0.1\n");
-  expect_error(path, {}, {path, "no sample rate", "no time column", "columns gyro_x_dps, gyro_y_dps", "add --rate HZ",
+  expect_error(path, {}, {path, "no sample rate", "no time column", "columns 'gyro_x_dps', 'gyro_y_dps'", "add --rate HZ",
                           "--column NAME"});
 }
 

@@ -20,10 +20,12 @@ using namespace rig::core;
 
 namespace {
 
+// Any committed CSV: the loader checks that the record exists, parse_scenario does not read it.
+const char* kRecord = RIG_SOURCE_DIR "/tests/fuzz/corpus/fuzz_csv_record/time_rate.csv";
 const char* kReplay = R"toml(name = "r"
 [source]
 kind = "replay"
-file = "/nonexistent/record.csv"
+file = ")toml" RIG_SOURCE_DIR R"toml(/tests/fuzz/corpus/fuzz_csv_record/time_rate.csv"
 rate_hz = 100
 [calibration]
 trend_degree = 0
@@ -132,7 +134,7 @@ TEST(FitFallback, CriteriaTheSourceCannotMeasureAreLoadErrors) {
   }
   EXPECT_GT(signal_keys, 0);
   // A synthesized source has the truth.
-  const std::string synth = with(with(kReplay, "kind = \"replay\"\nfile = \"/nonexistent/record.csv\"",
+  const std::string synth = with(with(kReplay, "kind = \"replay\"\nfile = \"" + std::string(kRecord) + "\"",
                                       "kind = \"synth\"\nseed = 1\nsamples = 1000"),
                                  "variance_reduction_min = 2.0", "truth_mean_error_max = 1e-4\ncalibration_bias_error_max = 1e-4");
   EXPECT_EQ(parse_scenario(synth, "s.toml").acceptance.size(), 2u);
@@ -167,7 +169,7 @@ TEST(FitFallback, CommandLineOverridesReplaceTheRecordAndAreStored) {
   EXPECT_EQ(s.content.rfind(kReplay, 0), 0u);  // the file's text first, unchanged
   EXPECT_NE(s.sha256, before);
   const Scenario again = parse_scenario(s.content, "dir/r.toml");
-  EXPECT_EQ(again.source.file, fs::path("/nonexistent/record.csv"));
+  EXPECT_EQ(again.source.file, fs::path(kRecord));
   // A path with a line end cannot break out of its comment.
   Scenario t = parse_scenario(kReplay, "r.toml");
   ReplayOverride nl;

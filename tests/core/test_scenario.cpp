@@ -1,7 +1,10 @@
 // Scenario loading: the shipped files are valid, and every kind of bad input names file, line, key.
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
 #include <set>
 #include <string>
 
@@ -52,7 +55,8 @@ TEST(Scenario, ShippedScenariosAllLoad) {
   int count = 0;
   for (const auto& e : fs::directory_iterator(fs::path(RIG_SOURCE_DIR) / "scenarios")) {
     if (e.path().extension() != ".toml") continue;
-    Scenario s = rig::core::load_scenario(e.path());
+    // $SHARED/ (replay-static's record) is ../shared from the checkout, as for `rig run` there.
+    Scenario s = rig::core::load_scenario(e.path(), fs::path(RIG_SOURCE_DIR) / "../shared");
     EXPECT_EQ(s.name, e.path().stem().string());
     EXPECT_FALSE(s.acceptance.empty());
     EXPECT_EQ(s.sha256.size(), 64u);
@@ -161,10 +165,15 @@ TEST(Scenario, FaultProbabilitiesMustBeProbabilities) {
 }
 
 TEST(Scenario, SharedPrefixResolvesReplayPath) {
+  // The loader checks that the replay file exists: a real one under a temporary $SHARED.
+  const fs::path shared = fs::temp_directory_path() / ("rig-shared-" + std::to_string(::getpid()));
+  fs::create_directories(shared / "data");
+  { std::ofstream(shared / "data" / "x.csv") << "time_s,rate\n"; }
   std::string t = with("kind = \"synth\"\nmodel = \"paper\"\nsamples = 1000\nseed = 3",
                        "kind = \"replay\"\nfile = \"$SHARED/data/x.csv\"");
-  Scenario s = parse_scenario(t, "/a/b/t.toml", "/sh");
-  EXPECT_EQ(s.source.file, fs::path("/sh/data/x.csv"));
+  Scenario s = parse_scenario(t, "/a/b/t.toml", shared);
+  EXPECT_EQ(s.source.file, shared / "data" / "x.csv");
+  fs::remove_all(shared);
 }
 
 TEST(Scenario, TwoSidedLimitsAreOneWithinCriterion) {
