@@ -10,6 +10,7 @@
 
 #include "rig/cli/command.hpp"
 #include "rig/cli/db_commands.hpp"
+#include "rig/core/lab_config.hpp"
 #include "rig/db/results_db.hpp"
 #include "rig/db/run_json.hpp"
 #include "rig/support/errors.hpp"
@@ -21,7 +22,7 @@ using namespace rig::cli;
 
 struct ExportOpts {
   std::string run;
-  std::string db = kDefaultDbPath;
+  std::string db;  // empty: $RIG_DB, rig.toml, rig-results.sqlite (rig::core::resolve_database)
   std::string stream;
   std::string out;
 };
@@ -31,9 +32,10 @@ const bool export_registered = rig::cli::register_command(
        auto o = std::make_shared<ExportOpts>();
        sub.add_option("run", o->run, "run id (see `rig runs`)")->required();
        sub.add_option("--stream", o->stream, "raw, board or reference")->required();
-       sub.add_option("--db", o->db, "results database file")->capture_default_str();
+       sub.add_option("--db", o->db, "results database file (default: $RIG_DB, rig.toml's database, else rig-results.sqlite)");
        sub.add_option("--out", o->out, "CSV file to write (index,time_s,value)")->required();
        return [o] {
+         o->db = rig::core::resolve_database(o->db).value;
          const auto id = parse_run_id(o->run);
          StreamKind kind;
          try {

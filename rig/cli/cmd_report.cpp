@@ -14,6 +14,7 @@
 #include "reports/chromium.hpp"
 #include "reports/report.hpp"
 #include "rig/cli/command.hpp"
+#include "rig/core/lab_config.hpp"
 #include "rig/db/results_db.hpp"
 #include "rig/support/errors.hpp"
 
@@ -21,7 +22,7 @@ namespace {
 
 struct ReportOpts {
   std::string run;
-  std::string db = rig::db::kDefaultDbPath;
+  std::string db;  // empty: $RIG_DB, rig.toml, rig-results.sqlite (rig::core::resolve_database)
   std::string out;
   std::string pdf;
   bool trend = false;
@@ -42,13 +43,14 @@ const bool registered = rig::cli::register_command(
      [](CLI::App& sub) -> rig::cli::Runner {
        auto o = std::make_shared<ReportOpts>();
        sub.add_option("RUN", o->run, "run id (see `rig runs`), or `latest`; omit with --trend");
-       sub.add_option("--db", o->db, "results database file")->capture_default_str();
+       sub.add_option("--db", o->db, "results database file (default: $RIG_DB, rig.toml's database, else rig-results.sqlite)");
        sub.add_option("--out", o->out, "HTML file to write")->required();
        sub.add_option("--pdf", o->pdf, "also render the report to this PDF (headless Chromium)");
        sub.add_flag("--trend", o->trend, "trend of every criterion over the runs instead of one run");
        sub.add_option("--scenario", o->scenario, "--trend: only runs of this scenario (exact name)");
        sub.add_option("--since", o->since, "--trend: only runs started at or after this UTC date (YYYY-MM-DD[THH:MM[:SS]])");
        return [o] {
+         o->db = rig::core::resolve_database(o->db).value;
          if (o->trend && !o->run.empty())
            throw rig::InputError("RUN", std::nullopt, o->run, "give either a run id or --trend, not both");
          if (!o->trend && o->run.empty()) throw rig::InputError("RUN", "a run id is required (or --trend)");

@@ -1,14 +1,21 @@
-// `rig run SCENARIO|DIR...`: the harness's main job. Runs each scenario against a board (or, with
-// no --port, a spawned emulator), stores every run, prints a verdict table, and optionally writes
-// JUnit XML and JSON. Exit: 0 all passed, 1 an acceptance criterion failed, 2 an error.
+// `rig run SCENARIO|DIR|SUITE...`: the harness's main job. Runs each scenario against a board
+// (or, with no --port, a spawned emulator), stores every run, prints a verdict table, and
+// optionally writes JUnit XML, JSON or LAVA signals. Selection like ctest (-R, --list, --repeat,
+// --stop-on-failure); the lab configuration (rig.toml, RIG_DB, RIG_PORT) supplies defaults;
+// SIGINT/SIGTERM/SIGHUP record the runs in progress as aborted (rig/core/interrupt.hpp).
+#include <sys/ioctl.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
-#include <fstream>
 #include <memory>
+#include <mutex>
+#include <optional>
+#include <regex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -16,10 +23,14 @@
 #include <fmt/core.h>
 #include <nlohmann/json.hpp>
 
+#include "drivers/open_transport.hpp"
 #include "rig/cli/command.hpp"
+#include "rig/core/interrupt.hpp"
+#include "rig/core/lab_config.hpp"
 #include "rig/core/run_sinks.hpp"
 #include "rig/core/runner.hpp"
 #include "rig/core/scenario.hpp"
+#include "rig/core/scenario_set.hpp"
 #include "rig/support/errors.hpp"
 
 #ifndef RIG_VERSION_STRING
@@ -28,135 +39,445 @@
 
 namespace {
 
+namespace fs = std::filesystem;
+using rig::core::Phase;
 using rig::core::RunOutcome;
 
 struct RunOpts {
   std::vector<std::string> scenarios;
-  std::string port;
-  std::string db = rig::db::kDefaultDbPath;
+  std::string port, db, junit, format = "text", emulator, shared_dir;
+  std::string operator_name, station, dut;
+  std::string regex, repeat;
   unsigned jobs = 1;
-  std::string junit;
-  bool json = false;
-  std::string operator_name;
-  std::string emulator;
-  std::string shared_dir;
+  bool json = false, list = false, stop_on_failure = false;
 };
 
-// One progress line on a terminal: samples done, rate, ETA. Nothing when stderr is not a tty.
-class Progress {
+// One scenario file of the set: loaded, or why not.
+struct Entry {
+  fs::path file;
+  std::optional<rig::core::Scenario> scenario;
+  std::string error;  // the loader's message when invalid
+  std::string name() const { return scenario ? scenario->name : file.stem().string(); }
+};
+
+// ---- the progress line (a terminal on stderr only) ----
+
+// One line at the bottom of the terminal: per running job its scenario, phase and progress
+// (samples, rate and ETA while streaming; the time spent in a computing phase such as the model
+// fit). Redrawn by a ticker; verdict blocks print above it.
+class ProgressLine final : public rig::core::StatusLine {
  public:
-  explicit Progress(std::string name) : name_(std::move(name)), start_(Clock::now()) {}
-  void update(std::size_t done, std::size_t total) {
-    auto now = Clock::now();
-    if (done < total && now - last_ < std::chrono::milliseconds(200)) return;
-    last_ = now;
-    const double s = std::chrono::duration<double>(now - start_).count();
-    const double rate = s > 0 ? static_cast<double>(done) / s : 0;
-    const double eta = rate > 0 ? static_cast<double>(total - done) / rate : 0;
-    fmt::print(stderr, "\r  {}: {}/{} samples  {:.0f} samples/s  ETA {:.0f} s   ", name_, done, total, rate, eta);
-    if (done >= total) fmt::print(stderr, "\r{:80}\r", "");
-    std::fflush(stderr);
+  explicit ProgressLine(unsigned slots) : slots_(slots) {
+    ticker_ = std::thread([this] {
+      std::unique_lock lock(mutex_);
+      while (!stop_) {
+        draw_locked();
+        wake_.wait_for(lock, std::chrono::milliseconds(250));
+      }
+      clear_locked();
+    });
+  }
+  ~ProgressLine() override {
+    {
+      std::lock_guard lock(mutex_);
+      stop_ = true;
+    }
+    wake_.notify_all();
+    ticker_.join();
+  }
+  void start(unsigned slot, std::string name) {
+    std::lock_guard lock(mutex_);
+    slots_[slot] = Slot{std::move(name), "source", Clock::now(), 0, 0, Clock::now(), true};
+  }
+  void phase(unsigned slot, Phase p) {
+    std::lock_guard lock(mutex_);
+    slots_[slot].phase = std::string(rig::core::to_string(p));
+    slots_[slot].phase_start = Clock::now();
+  }
+  void samples(unsigned slot, std::size_t done, std::size_t total) {
+    std::lock_guard lock(mutex_);
+    auto& s = slots_[slot];
+    if (s.done == 0) s.stream_start = Clock::now();
+    s.done = done;
+    s.total = total;
+  }
+  void end(unsigned slot) {
+    std::lock_guard lock(mutex_);
+    slots_[slot].active = false;
+  }
+  // Clears the line and draws it no more (the object stays usable: threads may still report).
+  void quiet() {
+    {
+      std::lock_guard lock(mutex_);
+      stop_ = quiet_ = true;
+    }
+    wake_.notify_all();
+  }
+  void print_above(std::FILE* out, const std::string& text) override {
+    std::lock_guard lock(mutex_);
+    if (!quiet_) clear_locked();
+    std::fputs(text.c_str(), out);
+    std::fflush(out);
+    if (!quiet_) draw_locked();
   }
 
  private:
   using Clock = std::chrono::steady_clock;
-  std::string name_;
-  Clock::time_point start_, last_{};
+  struct Slot {
+    std::string name, phase;
+    Clock::time_point phase_start;
+    std::size_t done = 0, total = 0;
+    Clock::time_point stream_start;
+    bool active = false;
+  };
+  std::string text_of(const Slot& s) const {
+    const auto now = Clock::now();
+    if (s.phase == "stream" && s.total > 0) {
+      const double t = std::chrono::duration<double>(now - s.stream_start).count();
+      const double rate = t > 0 ? static_cast<double>(s.done) / t : 0;
+      const double eta = rate > 0 ? static_cast<double>(s.total - std::min(s.done, s.total)) / rate : 0;
+      return fmt::format("{}: stream {}/{} samples, {:.0f}/s, ETA {:.0f} s", s.name, s.done, s.total, rate, eta);
+    }
+    const double t = std::chrono::duration<double>(now - s.phase_start).count();
+    const char* what = s.phase == "calibrate" ? " (model fit)" : "";
+    return fmt::format("{}: {}{} {:.1f} s", s.name, s.phase, what, t);
+  }
+  void draw_locked() {
+    std::string line;
+    for (const auto& s : slots_)
+      if (s.active) line += (line.empty() ? "  " : " | ") + text_of(s);
+    winsize ws{};
+    std::size_t width = ::ioctl(STDERR_FILENO, TIOCGWINSZ, &ws) == 0 && ws.ws_col > 0 ? ws.ws_col : 80;
+    if (line.size() >= width) line.resize(width > 1 ? width - 1 : 0);
+    std::fprintf(stderr, "\r\033[K%s", line.c_str());
+    std::fflush(stderr);
+  }
+  void clear_locked() {
+    std::fputs("\r\033[K", stderr);
+    std::fflush(stderr);
+  }
+  std::vector<Slot> slots_;
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  bool stop_ = false, quiet_ = false;
+  std::thread ticker_;
 };
 
-int run_command(const RunOpts& o) {
-  std::vector<std::filesystem::path> args(o.scenarios.begin(), o.scenarios.end());
-  auto files = rig::core::expand_scenario_paths(args);
-  std::vector<rig::core::Scenario> scenarios;
-  for (const auto& f : files) scenarios.push_back(rig::core::load_scenario(f, o.shared_dir));  // all valid before any runs
+// The observer a job thread's run reports to: the progress line (RunControl wraps it).
+class ProgressObserver final : public rig::core::RunObserver {
+ public:
+  ProgressObserver(ProgressLine* line, unsigned slot) : line_(line), slot_(slot) {}
+  void phase_started(Phase p) override {
+    if (line_) line_->phase(slot_, p);
+  }
+
+ private:
+  ProgressLine* line_;
+  unsigned slot_;
+};
+
+// ---- selection ----
+
+unsigned parse_repeat(const std::string& text) {
+  static const std::regex kUntilFail("until-fail:([0-9]{1,5})");
+  std::smatch m;
+  if (!std::regex_match(text, m, kUntilFail) || std::stoul(m[1]) < 1)
+    throw rig::InputError("--repeat", std::nullopt, text, "expected until-fail:N with N in 1..99999");
+  return static_cast<unsigned>(std::stoul(m[1]));
+}
+
+std::vector<Entry> select_entries(const RunOpts& o) {
+  std::vector<fs::path> args(o.scenarios.begin(), o.scenarios.end());
+  std::vector<Entry> entries;
+  for (const auto& f : rig::core::collect_scenario_files(args)) {
+    Entry e;
+    e.file = f;
+    try {
+      e.scenario = rig::core::load_scenario(f, o.shared_dir);
+    } catch (const rig::InputError& err) {
+      e.error = err.what();
+    }
+    entries.push_back(std::move(e));
+  }
+  if (!o.regex.empty()) {
+    std::regex re;
+    try {
+      re = std::regex(o.regex, std::regex::ECMAScript);
+    } catch (const std::regex_error& err) {
+      throw rig::InputError("-R", std::nullopt, o.regex, std::string("not a regular expression: ") + err.what());
+    }
+    std::erase_if(entries, [&](const Entry& e) { return !std::regex_search(e.name(), re); });
+  }
+  return entries;
+}
+
+std::string outcome_summary(std::size_t scenarios, std::size_t runs, std::size_t passed, std::size_t failed,
+                            std::size_t errors, std::size_t not_run) {
+  std::string head = runs == scenarios ? fmt::format("{} scenario(s)", scenarios)
+                                       : fmt::format("{} run(s) of {} scenario(s)", runs, scenarios);
+  std::string s = fmt::format("{}: {} passed, {} failed, {} error(s)", head, passed, failed, errors);
+  if (not_run) s += fmt::format(", {} not run", not_run);
+  return s;
+}
+
+nlohmann::json outcome_json(const RunOutcome& oc) {
+  nlohmann::json j = oc.json.is_null() ? nlohmann::json{{"id", nullptr}, {"scenario", oc.scenario}} : oc.json;
+  j["status"] = oc.json.is_null() ? "error" : j["status"];
+  if (oc.status == RunOutcome::Status::Error) {
+    j["error"] = oc.reason;
+    j["error_class"] = std::string(rig::core::to_string(oc.error_class));
+  }
+  j["file"] = oc.file.string();
+  j["repetition"] = oc.repetition;
+  j["duration_s"] = oc.duration_s;
+  nlohmann::json phases = nlohmann::json::object(), cpu = nlohmann::json::object();
+  for (const auto& p : oc.phase_times) {
+    phases[std::string(rig::core::to_string(p.phase))] = p.seconds;
+    cpu[std::string(rig::core::to_string(p.phase))] = p.cpu_seconds;
+  }
+  j["phase_seconds"] = std::move(phases);
+  j["phase_cpu_seconds"] = std::move(cpu);
+  if (oc.status == RunOutcome::Status::Error && oc.failed_phase) j["failed_phase"] = rig::core::to_string(*oc.failed_phase);
+  return j;
+}
+
+int run_command(RunOpts o) {
+  if (o.json) o.format = "json";
+  const unsigned repeats = o.repeat.empty() ? 1 : parse_repeat(o.repeat);
+  const rig::core::LabConfig config = rig::core::load_lab_config();
+  const rig::core::LabSettings settings =
+      rig::core::resolve_lab_settings(config, {o.db, o.port, o.operator_name, o.station, o.dut});
+  if (o.jobs > 1 && settings.port) {
+    auto parsed = drivers::parse_port(settings.port->value);
+    if (!parsed || parsed->kind != drivers::PortKind::emulator)
+      throw rig::InputError(settings.port->source, std::nullopt, settings.port->value,
+                            fmt::format("--jobs {} with one fixed port would drive one board from {} runs at once: "
+                                        "use --jobs 1, or no port (each job spawns its own emulator)",
+                                        o.jobs, o.jobs));
+  }
+
+  std::vector<Entry> entries = select_entries(o);
+  if (entries.empty()) throw rig::InputError("-R", std::nullopt, o.regex, "selects no scenario");
+  if (o.list) {
+    std::size_t invalid = 0;
+    for (const auto& e : entries) {
+      if (e.scenario) fmt::print("{:<24} {}  ({} criteria)\n", e.name(), e.file.string(), e.scenario->acceptance.size());
+      else fmt::print("{:<24} invalid: {}\n", e.name(), e.error), ++invalid;
+    }
+    fmt::print("{} scenario(s){}; nothing was run\n", entries.size(),
+               repeats > 1 ? fmt::format(", each up to {} times (until it fails)", repeats) : std::string());
+    return invalid ? rig::kExitError : rig::kExitOk;
+  }
 
   rig::core::RunOptions ro;
-  if (!o.port.empty()) ro.port = o.port;
-  ro.db_path = o.db;
-  ro.operator_name = o.operator_name;
+  if (settings.port) ro.port = settings.port->value;
+  ro.baud = settings.baud;
+  ro.db_path = settings.database.value;
+  ro.identity = {settings.operator_name.value, settings.operator_name.source, settings.dut.value, settings.station.value};
   ro.rig_version = RIG_VERSION_STRING;
   ro.emulator_path = o.emulator;
   ro.shared_dir = o.shared_dir;
-  const bool tty = ::isatty(STDERR_FILENO) && o.jobs <= 1;
-  std::FILE* text = o.json ? stderr : stdout;  // --json keeps stdout for the one document
+  const rig::core::SuiteInfo suite{ro.identity, ro.rig_version, ro.db_path};
 
-  std::vector<RunOutcome> outcomes(scenarios.size());
-  rig::core::ConsoleSink console(text);
-  rig::core::JUnitSink junit;
-  const unsigned jobs = std::max(1u, std::min<unsigned>(o.jobs, static_cast<unsigned>(scenarios.size())));
+  std::FILE* text = o.format == "text" ? stdout : stderr;  // json and lava keep stdout for themselves
+  const bool any_valid = std::any_of(entries.begin(), entries.end(), [](const Entry& e) { return e.scenario.has_value(); });
+  const unsigned jobs = std::max(1u, std::min<unsigned>(o.jobs, static_cast<unsigned>(entries.size())));
   // One database connection per thread, opened here so a bad --db fails before any run.
   std::vector<std::unique_ptr<rig::core::DatabaseSink>> databases;
-  for (unsigned j = 0; j < jobs; ++j)
-    databases.push_back(std::make_unique<rig::core::DatabaseSink>(ro.db_path, ro.operator_name, ro.rig_version));
-  std::atomic<std::size_t> next{0};
-  auto worker = [&](rig::core::DatabaseSink* database) {
-    rig::core::RunEnvironment env;
-    env.sinks = {database, &console};  // the database first: the console shows the run id
-    if (!o.junit.empty()) env.sinks.push_back(&junit);
-    for (std::size_t i; (i = next++) < scenarios.size();) {
-      rig::core::RunOptions mine = ro;
-      std::shared_ptr<Progress> progress;
-      if (tty) {
-        progress = std::make_shared<Progress>(scenarios[i].name);
-        mine.progress = [progress](std::size_t d, std::size_t t) { progress->update(d, t); };
+  if (any_valid)
+    for (unsigned j = 0; j < jobs; ++j)
+      databases.push_back(std::make_unique<rig::core::DatabaseSink>(ro.db_path, ro.identity, ro.rig_version));
+  std::unique_ptr<rig::core::JUnitSink> junit;
+  if (!o.junit.empty()) {
+    junit = std::make_unique<rig::core::JUnitSink>(o.junit, suite);
+    junit->start();
+  }
+  std::unique_ptr<rig::core::LavaSink> lava;
+  if (o.format == "lava") lava = std::make_unique<rig::core::LavaSink>(stdout, suite);
+
+  std::unique_ptr<ProgressLine> progress;
+  if (::isatty(STDERR_FILENO)) progress = std::make_unique<ProgressLine>(jobs);
+  rig::core::ConsoleSink console(text, progress.get());
+  console.print(fmt::format("operator {} ({}), dut {}, station {}, database {} ({})\n", ro.identity.operator_name,
+                            settings.operator_name.source, ro.identity.dut.empty() ? "-" : ro.identity.dut,
+                            ro.identity.station.empty() ? "-" : ro.identity.station, ro.db_path,
+                            settings.database.source));
+
+  rig::core::RunControl control(jobs);
+  // On SIGINT/SIGTERM/SIGHUP: stop everything, record the runs in progress as aborted with the
+  // signal, write the JUnit file a last time, exit 128 + signal.
+  auto on_signal = [&](int signo) {
+    const std::string name = rig::core::signal_name(signo);
+    const auto running = control.stop_all();
+    std::vector<RunOutcome> interrupted;
+    for (const auto& job : running) {
+      RunOutcome oc;
+      oc.scenario = job.scenario->name;
+      oc.file = job.scenario->file;
+      oc.sequence = job.sequence;
+      oc.repetition = job.repetition;
+      oc.port = job.port;
+      oc.status = RunOutcome::Status::Error;
+      oc.error_class = rig::core::ErrorClass::interrupted;
+      oc.failed_phase = job.phase;
+      oc.reason = fmt::format("interrupted by {} during {}", name, rig::core::to_string(job.phase));
+      oc.duration_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - job.started).count();
+      try {
+        oc.run_id = rig::core::record_interrupted_run(ro.db_path, ro.identity, ro.rig_version, *job.scenario, job.port,
+                                                      job.database ? job.database->running_run_id() : 0, job.phase,
+                                                      oc.reason, name);
+      } catch (const std::exception& e) {
+        oc.reason += fmt::format(" (not recorded: {})", e.what());
       }
-      outcomes[i] = rig::core::run_scenario(scenarios[i], mine, env);
+      interrupted.push_back(oc);
+    }
+    if (progress) progress->quiet();
+    for (const auto& oc : interrupted) {
+      console.print(rig::core::verdict_text(oc));
+      if (lava) lava->add(oc);
+    }
+    if (junit) junit->interrupt(interrupted);
+    if (progress) progress->quiet();
+    fmt::print(stderr, "\nrig: interrupted by {}: {} run(s) recorded as aborted in {}{}\n", name, interrupted.size(),
+               ro.db_path, junit ? fmt::format(", JUnit {}", o.junit) : std::string());
+    std::fflush(stdout);
+    std::fflush(stderr);
+    ::_exit(128 + signo);
+  };
+  rig::core::InterruptWatch watch(on_signal);
+
+  std::vector<std::vector<RunOutcome>> outcomes(entries.size());
+  std::vector<bool> not_run(entries.size(), false);
+  std::atomic<bool> stop{false};
+  std::string stopped_by;
+  std::mutex stop_mutex;
+  std::atomic<std::size_t> next{0};
+  auto worker = [&](unsigned slot) {
+    ProgressObserver shows(progress.get(), slot);
+    rig::core::RunEnvironment env;
+    if (!databases.empty()) env.sinks.push_back(databases[slot].get());  // first: the others show the run id
+    env.sinks.push_back(&console);
+    if (junit) env.sinks.push_back(junit.get());
+    if (lava) env.sinks.push_back(lava.get());
+    env.observer = &control.observer(slot, &shows);
+    for (std::size_t i; (i = next++) < entries.size();) {
+      const Entry& e = entries[i];
+      if (stop) {
+        not_run[i] = true;
+        std::lock_guard lock(stop_mutex);
+        if (junit) junit->add_not_run(e.name(), i, "not run: --stop-on-failure after " + stopped_by);
+        continue;
+      }
+      if (!e.scenario) {
+        RunOutcome oc;
+        oc.scenario = e.name();
+        oc.file = e.file;
+        oc.sequence = i;
+        oc.status = RunOutcome::Status::Error;
+        oc.error_class = rig::core::ErrorClass::input;
+        oc.reason = e.error;
+        console.print(rig::core::verdict_text(oc));
+        if (junit) junit->add(oc);
+        if (lava) lava->add(oc);
+        outcomes[i].push_back(oc);
+      }
+      for (unsigned rep = 1; e.scenario && rep <= repeats; ++rep) {
+        rig::core::RunOptions mine = ro;
+        mine.sequence = i;
+        mine.repetition = rep;
+        if (progress) {
+          progress->start(slot, repeats > 1 ? fmt::format("{}#{}", e.name(), rep) : e.name());
+          mine.progress = [&progress, slot](std::size_t d, std::size_t t) { progress->samples(slot, d, t); };
+        }
+        control.start(slot, {&*e.scenario, ro.port.value_or(e.scenario->link.port), i, rep, Phase::source, {},
+                             databases.empty() ? nullptr : databases[slot].get(), {}});
+        RunOutcome oc = rig::core::run_scenario(*e.scenario, mine, env);
+        control.done(slot);
+        if (progress) progress->end(slot);
+        const bool passed = oc.status == RunOutcome::Status::Passed;
+        outcomes[i].push_back(std::move(oc));
+        if (!passed) break;  // --repeat until-fail: the first failure ends the scenario's runs
+      }
+      if (o.stop_on_failure && !outcomes[i].empty() && outcomes[i].back().status != RunOutcome::Status::Passed) {
+        std::lock_guard lock(stop_mutex);
+        if (!stop) stopped_by = run_label(outcomes[i].back());
+        stop = true;
+      }
     }
   };
   if (jobs == 1) {
-    worker(databases[0].get());
+    worker(0);
   } else {
     std::vector<std::thread> threads;
-    for (unsigned j = 0; j < jobs; ++j) threads.emplace_back(worker, databases[j].get());
+    for (unsigned j = 0; j < jobs; ++j) threads.emplace_back(worker, j);
     for (auto& t : threads) t.join();
   }
+  progress.reset();
 
+  std::vector<RunOutcome> all;
+  for (auto& list : outcomes)
+    for (auto& oc : list) all.push_back(oc);
   std::size_t passed = 0, failed = 0, errors = 0;
-  for (const auto& oc : outcomes) {
+  for (const auto& oc : all) {
     passed += oc.status == RunOutcome::Status::Passed;
     failed += oc.status == RunOutcome::Status::Failed;
     errors += oc.status == RunOutcome::Status::Error;
   }
-  fmt::print(text, "\n{} scenario(s): {} passed, {} failed, {} error(s); results in {}\n", outcomes.size(), passed, failed,
-             errors, o.db);
-  if (!o.junit.empty()) junit.write(o.junit);
-  if (o.json) {
+  const std::size_t skipped = static_cast<std::size_t>(std::count(not_run.begin(), not_run.end(), true));
+  fmt::print(text, "\n{}; results in {}\n", outcome_summary(entries.size(), all.size(), passed, failed, errors, skipped),
+             ro.db_path);
+  if (o.format == "json") {
     nlohmann::json doc = {{"runs", nlohmann::json::array()}};
-    for (const auto& oc : outcomes) {
-      nlohmann::json j = oc.json.is_null() ? nlohmann::json{{"id", nullptr}, {"scenario", oc.scenario}} : oc.json;
-      j["status"] = oc.json.is_null() ? "error" : j["status"];
-      if (oc.status == RunOutcome::Status::Error) j["error"] = oc.reason;
-      j["duration_s"] = oc.duration_s;
-      nlohmann::json phases = nlohmann::json::object(), cpu = nlohmann::json::object();
-      for (const auto& p : oc.phase_times) {
-        phases[std::string(rig::core::to_string(p.phase))] = p.seconds;
-        cpu[std::string(rig::core::to_string(p.phase))] = p.cpu_seconds;
-      }
-      j["phase_seconds"] = std::move(phases);
-      j["phase_cpu_seconds"] = std::move(cpu);
-      if (oc.status == RunOutcome::Status::Error && oc.failed_phase) j["failed_phase"] = rig::core::to_string(*oc.failed_phase);
-      doc["runs"].push_back(j);
-    }
+    for (const auto& oc : all) doc["runs"].push_back(outcome_json(oc));
     fmt::print("{}\n", doc.dump(2));
   }
-  return rig::core::exit_code_for(outcomes);
+  int code = rig::core::exit_code_for(all);
+  if (junit && !junit->write_error().empty()) {
+    fmt::print(stderr, "rig: error: JUnit: {}\n", junit->write_error());
+    if (code != rig::kExitError) code = rig::kExitInfrastructure;
+  }
+  std::fflush(stdout);
+  return code;
 }
 
 const bool registered = rig::cli::register_command(
     {30, "run", "Run scenarios against a board or the emulator, score and store them",
      [](CLI::App& sub) -> rig::cli::Runner {
        auto o = std::make_shared<RunOpts>();
-       sub.add_option("scenarios", o->scenarios, "Scenario files, or directories of *.toml")->required();
+       sub.add_option("scenarios", o->scenarios,
+                      "Scenario files, suites (*.suite: a list of scenario paths) or folders (every *.toml and *.suite "
+                      "under it, recursively, sorted)")
+           ->required();
        sub.add_option("--port", o->port,
-                      "Board port: /dev/ttyUSB0, pty:PATH, tcp://HOST:PORT, emulator[:ARGS] (default: the scenario's, "
-                      "normally a spawned emulator)");
-       sub.add_option("--db", o->db, "Results database (created if missing)")->capture_default_str();
-       sub.add_option("--jobs,-j", o->jobs, "Scenarios run in parallel, each on its own emulator")->check(CLI::Range(1u, 64u));
-       sub.add_option("--junit", o->junit, "Write JUnit XML: one testcase per scenario, one property per metric");
-       sub.add_flag("--json", o->json, "Print one JSON document {\"runs\": [...]} on stdout (text goes to stderr)");
-       sub.add_option("--operator", o->operator_name, "Who ran it (default: $USER)");
+                      "Board port: /dev/ttyUSB0, pty:PATH, tcp://HOST:PORT, rfc2217://HOST:PORT[?baud=N], "
+                      "emulator[:ARGS], or a name from rig.toml's [ports] (default: $RIG_PORT, rig.toml's port, else "
+                      "the scenario's, normally a spawned emulator)");
+       sub.add_option("--db", o->db, "Results database, created if missing (default: $RIG_DB, rig.toml's database, "
+                                     "else rig-results.sqlite)");
+       sub.add_option("--jobs,-j", o->jobs,
+                      "Scenarios run in parallel, each on its own emulator (refused with one fixed port)")
+           ->check(CLI::Range(1u, 64u));
+       sub.add_option("--junit", o->junit,
+                      "Write JUnit XML: a testcase per criterion (classname = scenario), rewritten after every "
+                      "scenario and on an interrupt");
+       sub.add_option("--format", o->format,
+                      "text: verdict tables on stdout; json: one document {\"runs\": [...]} on stdout; lava: LAVA "
+                      "test-case signals on stdout (tables on stderr in both)")
+           ->check(CLI::IsMember({"text", "json", "lava"}));
+       sub.add_flag("--json", o->json, "Same as --format json");
+       sub.add_option("--operator", o->operator_name, "Who tests (default: rig.toml's operator, else $USER; the source "
+                                                      "is stored with the run)");
+       sub.add_option("--dut", o->dut, "Serial number of the unit under test (stored; `rig runs --dut` lists its history)");
+       sub.add_option("--station", o->station, "Test station (default: rig.toml's station)");
+       sub.add_option("-R,--tests-regex", o->regex, "Run only scenarios whose name matches this regular expression "
+                                                   "(an invalid file's name is its file name)");
+       sub.add_flag("--list,-N", o->list, "List the scenarios that would run; run nothing");
+       sub.add_option("--repeat", o->repeat, "until-fail:N: run each scenario up to N times, until one run does not pass");
+       sub.add_flag("--stop-on-failure", o->stop_on_failure,
+                    "Start no scenario after one failed or erred (the rest are reported as not run)");
        sub.add_option("--emulator", o->emulator, "vc33-emu executable (default: $RIG_EMULATOR, else next to rig)");
        sub.add_option("--shared", o->shared_dir, "Folder that $SHARED/ in replay paths means (default ../shared)");
+       sub.footer(rig::kExitCodesHelp);
        return [o] { return run_command(*o); };
      }});
 

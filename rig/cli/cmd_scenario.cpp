@@ -8,6 +8,7 @@
 
 #include "rig/cli/command.hpp"
 #include "rig/core/scenario.hpp"
+#include "rig/core/scenario_set.hpp"
 #include "rig/support/errors.hpp"
 
 namespace {
@@ -23,13 +24,13 @@ const bool registered = rig::cli::register_command(
        sub.require_subcommand(1);
        auto opts = std::make_shared<CheckOpts>();
        CLI::App* check = sub.add_subcommand("check", "Validate scenario files (exit 0 all valid, 2 any invalid)");
-       check->add_option("paths", opts->paths, "Scenario files or directories of *.toml")->required();
+       check->add_option("paths", opts->paths, "Scenario files, suites (*.suite) or folders (recursively)")->required();
        check->add_option("--shared", opts->shared_dir, "Folder that $SHARED/ in replay paths means (default ../shared)");
        return [opts, check]() -> int {
          if (!check->parsed()) return rig::kExitError;
          std::vector<std::filesystem::path> args(opts->paths.begin(), opts->paths.end());
          int status = rig::kExitOk;
-         for (const auto& file : rig::core::expand_scenario_paths(args)) {
+         for (const auto& file : rig::core::collect_scenario_files(args)) {
            try {
              auto s = rig::core::load_scenario(file, opts->shared_dir);
              fmt::print("ok      {}  ({}: {} criteria, sha256 {})\n", file.string(), s.name, s.acceptance.size(),

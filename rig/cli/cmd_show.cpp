@@ -10,6 +10,7 @@
 
 #include "rig/cli/command.hpp"
 #include "rig/cli/db_commands.hpp"
+#include "rig/core/lab_config.hpp"
 #include "rig/db/results_db.hpp"
 #include "rig/db/run_json.hpp"
 #include "rig/support/errors.hpp"
@@ -21,7 +22,7 @@ using namespace rig::cli;
 
 struct ShowOpts {
   std::string run;
-  std::string db = kDefaultDbPath;
+  std::string db;
   bool json = false;
 };
 
@@ -37,7 +38,7 @@ std::string segments_text(const nlohmann::json& s) {
 
 int show(const ShowOpts& o) {
   const auto id = parse_run_id(o.run);
-  auto db = open_existing(o.db);
+  auto db = open_existing(rig::core::resolve_database(o.db).value);
   const auto run = require_run(db, id);
   const auto metrics = db.get_metrics(id);
   const auto criteria = db.get_criteria(id);
@@ -56,7 +57,10 @@ int show(const ShowOpts& o) {
   fmt::print("  started_at   {}\n", run.started_at);
   fmt::print("  ended_at     {}\n", run.ended_at.empty() ? "-" : run.ended_at);
   fmt::print("  host / pid   {} / {}\n", run.host, run.writer_pid);
-  fmt::print("  operator     {}\n", run.operator_name.empty() ? "-" : run.operator_name);
+  fmt::print("  dut          {}\n", run.dut.empty() ? "-" : run.dut);
+  fmt::print("  operator     {}{}\n", run.operator_name.empty() ? "-" : run.operator_name,
+             run.operator_source.empty() ? "" : " (from " + run.operator_source + ")");
+  fmt::print("  station      {}\n", run.station.empty() ? "-" : run.station);
   fmt::print("  rig version  {}\n", run.rig_version.empty() ? "-" : run.rig_version);
   fmt::print("  port         {}\n", run.port.empty() ? "-" : run.port);
   fmt::print("  seed         {}\n", run.seed ? std::to_string(*run.seed) : std::string("-"));
@@ -103,7 +107,7 @@ const bool show_registered = rig::cli::register_command(
     {41, "show", "Show one recorded run: its criteria and metrics", [](CLI::App& sub) -> rig::cli::Runner {
        auto o = std::make_shared<ShowOpts>();
        sub.add_option("run", o->run, "run id (see `rig runs`)")->required();
-       sub.add_option("--db", o->db, "results database file")->capture_default_str();
+       sub.add_option("--db", o->db, "results database file (default: $RIG_DB, rig.toml's database, else rig-results.sqlite)");
        sub.add_flag("--json", o->json, "print the run as JSON (one element of `rig runs --json`)");
        return [o] { return show(*o); };
      }});

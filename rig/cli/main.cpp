@@ -11,6 +11,7 @@
 
 #include "drivers/log.hpp"
 #include "rig/cli/command.hpp"
+#include "rig/db/results_db.hpp"
 #include "rig/support/errors.hpp"
 
 #ifndef RIG_VERSION_STRING
@@ -42,7 +43,9 @@ int main(int argc, char** argv) {
                  "timeouts, NAKs), info (run events), warn, error, critical, off. Default: $RIG_LOG_LEVEL, else "
                  "trace if RIG_LINK_TRACE=1, else warn")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
-  app.footer("Exit codes: 0 success (all criteria passed), 1 acceptance failed, 2 bad input, usage or link error.");
+  app.footer(std::string("Lab configuration: rig.toml ($RIG_CONFIG, else $XDG_CONFIG_HOME/rig/rig.toml, else "
+                         "~/.config/rig/rig.toml), $RIG_DB, $RIG_PORT; `rig config` shows what applies.\n") +
+             rig::kExitCodesHelp);
 
   auto specs = registry();
   std::stable_sort(specs.begin(), specs.end(),
@@ -50,6 +53,7 @@ int main(int argc, char** argv) {
   std::vector<std::pair<CLI::App*, Runner>> commands;
   for (auto& spec : specs) {
     CLI::App* sub = app.add_subcommand(spec.name, spec.description);
+    sub->footer(rig::kExitCodesHelp);  // a command may put its own (which says them too)
     commands.emplace_back(sub, spec.attach(*sub));
   }
 
@@ -77,6 +81,12 @@ int main(int argc, char** argv) {
   } catch (const rig::InputError& e) {
     fmt::print(stderr, "rig: error: {}\n", e.what());
     return rig::kExitError;
+  } catch (const rig::InfrastructureError& e) {
+    fmt::print(stderr, "rig: error: {}\n", e.what());
+    return rig::kExitInfrastructure;
+  } catch (const rig::db::DbError& e) {
+    fmt::print(stderr, "rig: error: {}\n", e.what());
+    return e.is_infrastructure() ? rig::kExitInfrastructure : rig::kExitError;
   } catch (const std::exception& e) {
     fmt::print(stderr, "rig: error: {}\n", e.what());
     return rig::kExitError;

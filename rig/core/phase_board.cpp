@@ -98,6 +98,7 @@ BoardLink connect_phase(const Scenario& sc, const Plan& plan, const ConnectOptio
     po.emulator_args.push_back("--baud");
     po.emulator_args.push_back(std::to_string(sc.link.baud));
   }
+  if (options.baud) po.serial.baud = *options.baud;  // the bench's line; a spawned emulator keeps the scenario's pacing
   auto opened = options.open_transport ? options.open_transport(options.port, po) : drivers::open_transport(options.port, po);
   if (!opened) fail(Phase::connect, "open port " + options.port, opened.error());
   BoardLink link;

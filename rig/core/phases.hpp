@@ -139,6 +139,7 @@ using TransportFactory = std::function<drivers::Expected<std::unique_ptr<drivers
 
 struct ConnectOptions {
   std::string port;                 // resolved: --port or the scenario's
+  std::optional<unsigned> baud;     // the line's baud (lab configuration); else the scenario's [link] baud
   std::string emulator_path;
   TransportFactory open_transport;  // empty: drivers::open_transport
 };

@@ -1,8 +1,18 @@
 #include "rig/core/run_sinks.hpp"
 
+#include <fcntl.h>
+#include <pwd.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cerrno>
 #include <cmath>
 #include <cstdlib>
-#include <fstream>
+#include <cstring>
+#include <ctime>
+#include <filesystem>
 
 #include <fmt/format.h>
 
@@ -37,19 +47,49 @@ std::string board_float_format(const drivers::BoardInfo& b) {
   }
 }
 
-std::string xml_escape(const std::string& s) {
+// Length of the valid UTF-8 sequence at s[i] (1..4), 0 when it is not one.
+std::size_t utf8_sequence(const std::string& s, std::size_t i) {
+  const auto b = [&](std::size_t k) { return static_cast<unsigned char>(s[k]); };
+  const unsigned char c = b(i);
+  if (c < 0x80) return 1;
+  std::size_t n = c >= 0xC2 && c <= 0xDF ? 2 : c >= 0xE0 && c <= 0xEF ? 3 : c >= 0xF0 && c <= 0xF4 ? 4 : 0;
+  if (n == 0 || i + n > s.size()) return 0;
+  for (std::size_t k = 1; k < n; ++k)
+    if ((b(i + k) & 0xC0) != 0x80) return 0;
+  if (n == 3 && ((c == 0xE0 && b(i + 1) < 0xA0) || (c == 0xED && b(i + 1) > 0x9F))) return 0;  // overlong, surrogate
+  if (n == 4 && ((c == 0xF0 && b(i + 1) < 0x90) || (c == 0xF4 && b(i + 1) > 0x8F))) return 0;  // overlong, > U+10FFFF
+  return n;
+}
+
+// XML text or attribute: markup escaped, control characters XML 1.0 forbids become spaces, bytes
+// that are no UTF-8 become U+FFFD (the file must parse whatever a name or message holds).
+std::string xml_escape(const std::string& s, bool attribute = true) {
   std::string r;
-  for (char c : s) {
+  for (std::size_t i = 0; i < s.size();) {
+    const char c = s[i];
+    const std::size_t n = utf8_sequence(s, i);
+    if (n == 0) {
+      r += "\xEF\xBF\xBD";
+      ++i;
+      continue;
+    }
+    if (n > 1) {
+      r.append(s, i, n);
+      i += n;
+      continue;
+    }
     switch (c) {
       case '&': r += "&amp;"; break;
       case '<': r += "&lt;"; break;
       case '>': r += "&gt;"; break;
       case '"': r += "&quot;"; break;
       case '\'': r += "&apos;"; break;
+      case '\n': r += attribute ? "&#10;" : "\n"; break;  // a parser folds a raw newline in an attribute
       default:
-        if (static_cast<unsigned char>(c) < 0x20 && c != '\n' && c != '\t') r += ' ';
+        if (static_cast<unsigned char>(c) < 0x20 && c != '\t') r += ' ';
         else r += c;
     }
+    ++i;
   }
   return r;
 }
@@ -76,32 +116,59 @@ std::string interval_of(const std::vector<rig::db::Metric>& metrics, const std::
 
 }  // namespace
 
+
 // ---- database ----
 
-DatabaseSink::DatabaseSink(const std::string& path, std::string operator_name, std::string rig_version)
-    : db_([&] {
-        try {
-          return rig::db::ResultsDb::open(path);
-        } catch (const std::exception& e) {
-          throw InputError(path, std::string("results database: ") + e.what());
-        }
-      }()),
-      operator_(std::move(operator_name)),
-      version_(std::move(rig_version)) {
-  if (operator_.empty()) {
-    const char* user = std::getenv("USER");
-    operator_ = user ? user : "unknown";
+std::pair<std::string, std::string> default_operator() {
+  if (const char* user = std::getenv("USER"); user && *user) return {user, "$USER"};
+  if (const passwd* pw = ::getpwuid(::geteuid()); pw && pw->pw_name && *pw->pw_name)
+    return {pw->pw_name, fmt::format("account (uid {})", ::geteuid())};
+  return {"", ""};
+}
+
+namespace {
+RunIdentity with_default_operator(RunIdentity id) {
+  if (id.operator_name.empty()) {
+    auto [name, source] = default_operator();
+    id.operator_name = name;
+    id.operator_source = source;
+  } else if (id.operator_source.empty()) {
+    id.operator_source = "caller";
+  }
+  return id;
+}
+
+rig::db::ResultsDb open_for_writing(const std::string& path) {
+  try {
+    return rig::db::ResultsDb::open(path);
+  } catch (const rig::db::DbError& e) {
+    if (e.is_infrastructure()) throw InfrastructureError(std::string("results database: ") + e.what());
+    throw InputError(path, std::string("results database: ") + e.what());
+  } catch (const std::exception& e) {
+    throw InputError(path, std::string("results database: ") + e.what());
   }
 }
 
-rig::db::RunInfo DatabaseSink::info_for(const Scenario& sc, const std::string& port) {
+rig::db::RunInfo run_info(rig::db::ResultsDb& db, const Scenario& sc, const std::string& port, const RunIdentity& id,
+                          const std::string& version) {
   rig::db::RunInfo info;
-  info.scenario_ref = db_.upsert_scenario(sc.name, sc.file.string(), sc.content);
-  info.operator_name = operator_;
-  info.rig_version = version_;
+  info.scenario_ref = db.upsert_scenario(sc.name, sc.file.string(), sc.content);
+  info.operator_name = id.operator_name;
+  info.operator_source = id.operator_source;
+  info.dut = id.dut;
+  info.station = id.station;
+  info.rig_version = version;
   info.port = port;
   if (sc.source.kind == SourceSpec::Kind::Synth) info.seed = static_cast<std::int64_t>(sc.source.seed);
   return info;
+}
+}  // namespace
+
+DatabaseSink::DatabaseSink(const std::string& path, RunIdentity identity, std::string rig_version)
+    : db_(open_for_writing(path)), identity_(with_default_operator(std::move(identity))), version_(std::move(rig_version)) {}
+
+rig::db::RunInfo DatabaseSink::info_for(const Scenario& sc, const std::string& port) {
+  return run_info(db_, sc, port, identity_, version_);
 }
 
 void DatabaseSink::begin(const Scenario& sc, const RunStart& start) {
@@ -111,7 +178,7 @@ void DatabaseSink::begin(const Scenario& sc, const RunStart& start) {
 }
 
 void DatabaseSink::finish(const Scenario& sc, RunOutcome& out, const RunArtifacts& artifacts) {
-  const std::int64_t id = run_id_ ? run_id_ : db_.begin_run(info_for(sc, out.port));
+  const std::int64_t id = run_id_ ? run_id_.load() : db_.begin_run(info_for(sc, out.port));
   run_id_ = 0;
   out.run_id = id;
   try {
@@ -143,11 +210,28 @@ void DatabaseSink::finish(const Scenario& sc, RunOutcome& out, const RunArtifact
   if (auto rec = db_.get_run(id)) out.json = rig::db::run_to_json(*rec, db_.get_metrics(id), db_.get_criteria(id));
 }
 
+std::int64_t record_interrupted_run(const std::string& db_path, const RunIdentity& identity,
+                                    const std::string& rig_version, const Scenario& sc, const std::string& port,
+                                    std::int64_t run_id, Phase phase, const std::string& reason,
+                                    const std::string& signal_name) {
+  rig::db::OpenOptions oo;
+  oo.recover = false;  // the runs of this very process are still 'running'
+  auto db = rig::db::ResultsDb::open(db_path, oo);
+  if (run_id == 0) run_id = db.begin_run(run_info(db, sc, port, with_default_operator(identity), rig_version));
+  db.abort_run(run_id, reason, std::string(to_string(phase)), signal_name);
+  return run_id;
+}
+
 // ---- console ----
 
+std::string run_label(const RunOutcome& o) {
+  return o.repetition > 1 ? fmt::format("{}#{}", o.scenario, o.repetition) : o.scenario;
+}
+
 std::string verdict_text(const RunOutcome& o) {
-  std::string t = fmt::format("\n{}  {}  run {}  ({} samples, {:.2f} s{}{})\n", status_word(o.status), o.scenario, o.run_id,
-                              o.samples, o.duration_s, o.board.empty() ? "" : ", ", o.board);
+  std::string t = fmt::format("\n{}  {}  {}  ({} samples, {:.2f} s{}{})\n", status_word(o.status), run_label(o),
+                              o.run_id ? fmt::format("run {}", o.run_id) : std::string("not recorded"), o.samples,
+                              o.duration_s, o.board.empty() ? "" : ", ", o.board);
   for (const auto& n : o.notes) t += fmt::format("  note: {}\n", n);
   t += segments_text(o.segments);
   if (!o.criteria.empty()) {
@@ -172,62 +256,265 @@ std::string verdict_text(const RunOutcome& o) {
                      tb.filtered_variance > 0 ? tb.raw_variance / tb.filtered_variance : NAN);
   }
   if (!o.reason.empty()) t += fmt::format("  reason: {}\n", o.reason);
-  if (o.status == RunOutcome::Status::Error && o.error_kind != drivers::ErrorKind::none)
-    t += fmt::format("  error kind: {}\n", drivers::to_string(o.error_kind));
+  if (o.status == RunOutcome::Status::Error) {
+    std::string what = std::string(to_string(o.error_class));
+    if (o.error_kind != drivers::ErrorKind::none) what += fmt::format(" (error kind {})", drivers::to_string(o.error_kind));
+    t += fmt::format("  error: {}\n", what);
+  }
   return t;
 }
 
-void ConsoleSink::finish(const Scenario&, RunOutcome& outcome, const RunArtifacts&) {
-  const std::string text = verdict_text(outcome);
+void ConsoleSink::print(const std::string& text) {
   std::lock_guard lock(mutex_);
-  std::fputs(text.c_str(), out_);
-  std::fflush(out_);
+  if (status_) {
+    status_->print_above(out_, text);
+  } else {
+    std::fputs(text.c_str(), out_);
+    std::fflush(out_);
+  }
+}
+
+void ConsoleSink::finish(const Scenario&, RunOutcome& outcome, const RunArtifacts&) { print(verdict_text(outcome)); }
+
+// ---- output files ----
+
+void write_file_atomically(const std::string& path, const std::string& content) {
+  namespace fs = std::filesystem;
+  const fs::path target(path);
+  const fs::path folder = target.has_parent_path() ? target.parent_path() : fs::path(".");
+  std::string tmpl = (folder / ("." + target.filename().string() + ".XXXXXX")).string();
+  const int fd = ::mkstemp(tmpl.data());
+  if (fd < 0) throw InputError(path, fmt::format("cannot create a file in {}: {}", folder.string(), std::strerror(errno)));
+  std::size_t done = 0;
+  int err = 0;
+  while (done < content.size()) {
+    const ssize_t n = ::write(fd, content.data() + done, content.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      err = n < 0 ? errno : EIO;
+      break;
+    }
+    done += static_cast<std::size_t>(n);
+  }
+  // The file's mode as a plain create would give it (mkstemp makes 0600).
+  const mode_t mask = ::umask(0);
+  ::umask(mask);
+  if (err == 0 && ::fchmod(fd, 0666 & ~mask) != 0) err = errno;
+  if (err == 0 && ::fsync(fd) != 0) err = errno;
+  if (::close(fd) != 0 && err == 0) err = errno;
+  if (err == 0 && std::rename(tmpl.c_str(), path.c_str()) != 0) err = errno;
+  if (err != 0) {
+    ::unlink(tmpl.c_str());
+    throw InputError(path, fmt::format("cannot write: {}", std::strerror(err)));
+  }
 }
 
 // ---- JUnit ----
 
-void JUnitSink::finish(const Scenario&, RunOutcome& outcome, const RunArtifacts&) {
-  std::lock_guard lock(mutex_);
-  outcomes_.push_back(outcome);
+namespace {
+
+std::string iso8601_seconds(std::chrono::system_clock::time_point t) {
+  const std::time_t tt = std::chrono::system_clock::to_time_t(t);
+  std::tm tm{};
+  gmtime_r(&tt, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
 }
 
-void JUnitSink::write(const std::string& path) const {
+std::string criterion_line(const rig::db::CriterionRecord& c) {
+  const bool dimensionless = c.unit.empty() || c.unit == "1";
+  const std::string unit = dimensionless ? std::string() : " " + c.unit;
+  const std::string value = std::isfinite(c.value) ? fmt::format("{:.6g}{}", c.value, unit) : std::string("not measured");
+  return fmt::format("{} = {}, limit {}{}{}: {}", c.metric, value, c.limit_text(), unit,
+                     dimensionless ? " (dimensionless)" : "", c.verdict());
+}
+
+const char* error_type(const RunOutcome& o) {
+  switch (o.error_class) {
+    case ErrorClass::input: return "input";
+    case ErrorClass::interrupted: return "interrupted";
+    default: return "infrastructure";
+  }
+}
+
+}  // namespace
+
+JUnitSink::JUnitSink(std::string path, SuiteInfo suite)
+    : path_(std::move(path)),
+      suite_(std::move(suite)),
+      started_wall_(std::chrono::system_clock::now()),
+      started_(std::chrono::steady_clock::now()) {}
+
+void JUnitSink::start() {
   std::lock_guard lock(mutex_);
-  std::size_t failures = 0, errors = 0;
-  double total = 0;
-  for (const auto& o : outcomes_) {
-    failures += o.status == RunOutcome::Status::Failed;
-    errors += o.status == RunOutcome::Status::Error;
-    total += o.duration_s;
+  write_file_atomically(path_, xml_locked());
+}
+
+void JUnitSink::finish(const Scenario&, RunOutcome& outcome, const RunArtifacts&) { add(outcome); }
+
+void JUnitSink::add(const RunOutcome& outcome) {
+  std::lock_guard lock(mutex_);
+  if (frozen_) return;
+  entries_.push_back({outcome, verdict_text(outcome), std::nullopt});
+  write_locked();
+}
+
+void JUnitSink::add_not_run(const std::string& scenario, std::size_t sequence, const std::string& why) {
+  std::lock_guard lock(mutex_);
+  if (frozen_) return;
+  RunOutcome o;
+  o.scenario = scenario;
+  o.sequence = sequence;
+  entries_.push_back({o, {}, why});
+  write_locked();
+}
+
+void JUnitSink::interrupt(const std::vector<RunOutcome>& interrupted) {
+  std::lock_guard lock(mutex_);
+  if (frozen_) return;
+  for (const auto& o : interrupted) entries_.push_back({o, verdict_text(o), std::nullopt});
+  write_locked();
+  frozen_ = true;
+}
+
+std::string JUnitSink::write_error() const {
+  std::lock_guard lock(mutex_);
+  return write_error_;
+}
+
+void JUnitSink::write_locked() {
+  try {
+    write_file_atomically(path_, xml_locked());
+  } catch (const std::exception& e) {
+    write_error_ = e.what();
   }
+}
+
+std::string JUnitSink::xml() const {
+  std::lock_guard lock(mutex_);
+  return xml_locked();
+}
+
+std::string JUnitSink::xml_locked() const {
+  std::vector<const Entry*> order;
+  for (const auto& e : entries_) order.push_back(&e);
+  std::stable_sort(order.begin(), order.end(), [](const Entry* a, const Entry* b) {
+    return std::pair(a->outcome.sequence, a->outcome.repetition) < std::pair(b->outcome.sequence, b->outcome.repetition);
+  });
+  std::size_t tests = 0, failures = 0, errors = 0, skipped = 0;
+  std::string cases;
+  for (const Entry* e : order) {
+    const RunOutcome& o = e->outcome;
+    const std::string classname = xml_escape(run_label(o));
+    if (e->not_run) {
+      ++tests, ++skipped;
+      cases += fmt::format("    <testcase classname=\"{}\" name=\"run\" time=\"0.000\">\n      <skipped message=\"{}\"/>\n"
+                           "    </testcase>\n",
+                           classname, xml_escape(*e->not_run));
+      continue;
+    }
+    if (o.status == RunOutcome::Status::Error) {
+      ++tests, ++errors;
+      cases += fmt::format("    <testcase classname=\"{}\" name=\"run\" time=\"{:.3f}\">\n"
+                           "      <error type=\"{}\" message=\"{}\">{}</error>\n"
+                           "      <system-out>{}</system-out>\n    </testcase>\n",
+                           classname, o.duration_s, error_type(o), xml_escape(o.reason), xml_escape(o.reason, false),
+                           xml_escape(e->verdict, false));
+      continue;
+    }
+    // The criteria of a run share its wall time, so a class (a scenario) adds up to it.
+    const double each = o.criteria.empty() ? 0.0 : o.duration_s / static_cast<double>(o.criteria.size());
+    for (const auto& c : o.criteria) {
+      ++tests;
+      const std::string line = criterion_line(c);
+      cases += fmt::format("    <testcase classname=\"{}\" name=\"{}\" time=\"{:.3f}\">\n", classname, xml_escape(c.metric),
+                           each);
+      if (!c.pass) {
+        ++failures;
+        cases += fmt::format("      <failure type=\"acceptance\" message=\"{}\">{}</failure>\n", xml_escape(line),
+                             xml_escape(line, false));
+      }
+      cases += fmt::format("      <system-out>run {}: {}</system-out>\n    </testcase>\n", o.run_id, xml_escape(line, false));
+    }
+  }
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
   std::string x = "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
-  x += fmt::format("<testsuites tests=\"{}\" failures=\"{}\" errors=\"{}\" time=\"{:.3f}\">\n", outcomes_.size(), failures,
-                   errors, total);
-  x += fmt::format("  <testsuite name=\"rig\" tests=\"{}\" failures=\"{}\" errors=\"{}\" time=\"{:.3f}\">\n",
-                   outcomes_.size(), failures, errors, total);
-  for (const auto& o : outcomes_) {
-    x += fmt::format("    <testcase classname=\"rig.scenario\" name=\"{}\" time=\"{:.3f}\">\n", xml_escape(o.scenario),
-                     o.duration_s);
-    x += "      <properties>\n";
-    x += fmt::format("        <property name=\"run_id\" value=\"{}\"/>\n", o.run_id);
-    for (const auto& m : o.metrics)
-      x += fmt::format("        <property name=\"{}\" value=\"{}\"/>\n", xml_escape(m.name),
-                       std::isnan(m.value) ? std::string("nan") : fmt::format("{:.17g}", m.value));
-    for (const auto& c : o.criteria)
-      x += fmt::format("        <property name=\"criterion.{}\" value=\"{} ({} {})\"/>\n", xml_escape(c.metric),
-                       c.verdict(), xml_escape(c.limit_text()), xml_escape(c.unit));
-    x += "      </properties>\n";
-    if (o.status == RunOutcome::Status::Failed)
-      x += fmt::format("      <failure message=\"{}\">{}</failure>\n", xml_escape(o.reason), xml_escape(o.reason));
-    else if (o.status == RunOutcome::Status::Error)
-      x += fmt::format("      <error message=\"{}\">{}</error>\n", xml_escape(o.reason), xml_escape(o.reason));
-    x += "    </testcase>\n";
-  }
+  x += fmt::format("<testsuites name=\"rig run\" tests=\"{}\" failures=\"{}\" errors=\"{}\" time=\"{:.3f}\">\n", tests,
+                   failures, errors, wall);
+  x += fmt::format("  <testsuite name=\"rig\" tests=\"{}\" failures=\"{}\" errors=\"{}\" skipped=\"{}\" time=\"{:.3f}\" "
+                   "timestamp=\"{}\" hostname=\"{}\">\n",
+                   tests, failures, errors, skipped, wall, iso8601_seconds(started_wall_), xml_escape(rig::db::this_host()));
+  x += "    <properties>\n";
+  auto property = [&](const char* name, const std::string& value) {
+    if (!value.empty())
+      x += fmt::format("      <property name=\"{}\" value=\"{}\"/>\n", name, xml_escape(value));
+  };
+  property("operator", suite_.identity.operator_name);
+  property("operator_source", suite_.identity.operator_source);
+  property("dut", suite_.identity.dut);
+  property("station", suite_.identity.station);
+  property("rig_version", suite_.rig_version);
+  property("database", suite_.database);
+  x += "    </properties>\n";
+  x += cases;
+  std::string tables;
+  for (const Entry* e : order) tables += e->verdict;
+  x += fmt::format("    <system-out>{}</system-out>\n", xml_escape(tables, false));
   x += "  </testsuite>\n</testsuites>\n";
-  std::ofstream f(path, std::ios::binary | std::ios::trunc);
-  if (!f) throw InputError(path, "cannot write JUnit file");
-  f << x;
-  if (!f.flush()) throw InputError(path, "write failed");
+  return x;
+}
+
+// ---- LAVA ----
+
+std::string lava_token(const std::string& text) {
+  std::string r;
+  for (char c : text) r += std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '_' || c == '+' || c == '-' ? c : '_';
+  return r.empty() ? "unknown" : r;
+}
+
+std::string lava_unit(const std::string& unit) {
+  std::string r;
+  for (char c : unit) {
+    const auto u = static_cast<unsigned char>(c);
+    r += u <= 0x20 || u >= 0x7F || c == '=' || c == '<' || c == '>' ? '_' : c;
+  }
+  return r.empty() ? "1" : r;
+}
+
+std::string lava_signals(const RunOutcome& o, const SuiteInfo& suite) {
+  std::string t = fmt::format("rig: {} run {}: {}", run_label(o), o.run_id, status_word(o.status));
+  const RunIdentity& id = suite.identity;
+  if (!id.dut.empty()) t += fmt::format(", dut {}", id.dut);
+  if (!id.operator_name.empty()) t += fmt::format(", operator {}", id.operator_name);
+  if (!id.station.empty()) t += fmt::format(", station {}", id.station);
+  if (!o.board.empty()) t += fmt::format(", {}", o.board);
+  std::string out;
+  for (char c : t) out += c == '<' || c == '>' || c == '\n' ? ' ' : c;  // never read as a signal
+  out += "\n";
+  const std::string set = lava_token(o.repetition > 1 ? fmt::format("{}.{}", o.scenario, o.repetition) : o.scenario);
+  out += fmt::format("<LAVA_SIGNAL_TESTSET START {}>\n", set);
+  if (o.status == RunOutcome::Status::Error) {
+    out += "<LAVA_SIGNAL_TESTCASE TEST_CASE_ID=run RESULT=fail>\n";
+  } else {
+    for (const auto& c : o.criteria) {
+      out += fmt::format("<LAVA_SIGNAL_TESTCASE TEST_CASE_ID={} RESULT={}", lava_token(c.metric), c.pass ? "pass" : "fail");
+      if (std::isfinite(c.value))
+        out += fmt::format(" MEASUREMENT={:.10g} UNITS={}", c.value, lava_unit(c.unit));
+      out += ">\n";
+    }
+  }
+  out += "<LAVA_SIGNAL_TESTSET STOP>\n";
+  return out;
+}
+
+void LavaSink::finish(const Scenario&, RunOutcome& outcome, const RunArtifacts&) { add(outcome); }
+
+void LavaSink::add(const RunOutcome& outcome) {
+  const std::string text = lava_signals(outcome, suite_);
+  std::lock_guard lock(mutex_);
+  std::fputs(text.c_str(), out_);
+  std::fflush(out_);
 }
 
 }  // namespace rig::core

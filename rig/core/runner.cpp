@@ -12,6 +12,8 @@
 
 #include <fmt/format.h>
 
+#include "drivers/emulator_transport.hpp"
+#include "drivers/log.hpp"
 #include "rig/core/run_sinks.hpp"
 #include "rig/db/run_json.hpp"
 #include "rig/support/errors.hpp"
@@ -52,13 +54,42 @@ std::string_view to_string(Phase p) noexcept {
   return "?";
 }
 
-int exit_code_for(const std::vector<RunOutcome>& outcomes) {
-  int code = kExitOk;
-  for (const auto& o : outcomes) {
-    if (o.status == RunOutcome::Status::Error) return kExitError;
-    if (o.status == RunOutcome::Status::Failed) code = kExitAcceptance;
+std::string_view to_string(ErrorClass c) noexcept {
+  switch (c) {
+    case ErrorClass::none: return "none";
+    case ErrorClass::input: return "input";
+    case ErrorClass::infrastructure: return "infrastructure";
+    case ErrorClass::interrupted: return "interrupted";
   }
-  return code;
+  return "?";
+}
+
+ErrorClass classify_error(Phase phase, drivers::ErrorKind kind) noexcept {
+  switch (phase) {
+    case Phase::source:
+    case Phase::calibrate:
+    case Phase::plan:
+      return ErrorClass::input;
+    case Phase::connect:
+    case Phase::stream:
+      return kind == drivers::ErrorKind::usage || kind == drivers::ErrorKind::bad_config ? ErrorClass::input
+                                                                                         : ErrorClass::infrastructure;
+    case Phase::score:
+    case Phase::record:
+      return ErrorClass::infrastructure;
+  }
+  return ErrorClass::infrastructure;
+}
+
+int exit_code_for(const std::vector<RunOutcome>& outcomes) {
+  bool input = false, infrastructure = false, failed = false;
+  for (const auto& o : outcomes) {
+    failed |= o.status == RunOutcome::Status::Failed;
+    if (o.status != RunOutcome::Status::Error) continue;
+    input |= o.error_class == ErrorClass::input;
+    infrastructure |= o.error_class != ErrorClass::input;
+  }
+  return input ? kExitError : infrastructure ? kExitInfrastructure : failed ? kExitAcceptance : kExitOk;
 }
 
 RunOutcome run_scenario(const Scenario& sc, const RunOptions& options, const RunEnvironment& env) {
@@ -66,6 +97,8 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& options, const Run
   RunOutcome out;
   out.scenario = sc.name;
   out.file = sc.file;
+  out.sequence = options.sequence;
+  out.repetition = options.repetition;
   out.signal_unit = sc.source.unit;
   out.notes = sc.notes;
   out.port = options.port.value_or(sc.link.port);
@@ -73,6 +106,8 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& options, const Run
   Phase phase = Phase::source;
   auto timed = [&](Phase p, auto&& work) {
     phase = p;
+    drivers::logging::get("run").info("{}: phase {}", sc.name, to_string(p));
+    if (env.observer) env.observer->phase_started(p);
     const auto start = Clock::now();
     const double cpu = process_cpu_seconds();
     auto result = work();
@@ -84,6 +119,7 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& options, const Run
     out.status = RunOutcome::Status::Error;
     out.failed_phase = p;
     out.error_kind = kind;
+    out.error_class = classify_error(p, kind);
     out.reason = fmt::format("{}: {}", to_string(p), what);
   };
 
@@ -95,13 +131,28 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& options, const Run
     out.segments = cal.segments.to_json(src.rate_hz, plan.settle_samples);
     ConnectOptions co;
     co.port = out.port;
+    co.baud = options.baud;
     co.emulator_path = options.emulator_path;
     co.open_transport = env.open_transport;
+    if (env.observer) {
+      // The observer learns the pid of an emulator this run spawns, to stop it on an interrupt.
+      co.open_transport = [&env](const std::string& port, const drivers::PortOptions& po) {
+        auto opened = env.open_transport ? env.open_transport(port, po) : drivers::open_transport(port, po);
+        if (opened)
+          if (auto* emulator = dynamic_cast<drivers::EmulatorTransport*>(opened.value().get()))
+            env.observer->board_process(static_cast<long>(emulator->pid()));
+        return opened;
+      };
+    }
     BoardLink link = timed(Phase::connect, [&] { return connect_phase(sc, plan, co); });
     out.board = fmt::format("board {} fw {} {}", link.board.board_id, rig::db::fw_version_string(link.board.fw_version),
                             float_format_name(link.board.float_format));
     phase = Phase::record;
-    for (RunSink* sink : env.sinks) sink->begin(sc, RunStart{co.port, link.board});
+    auto begin_sinks = [&] {
+      for (RunSink* sink : env.sinks) sink->begin(sc, RunStart{co.port, link.board});
+    };
+    if (env.observer) env.observer->recording(begin_sinks);
+    else begin_sinks();
     const Capture cap = timed(Phase::stream, [&] { return stream_phase(link, plan, options.progress); });
     Scores scores = timed(Phase::score, [&] {
       return score_phase(ScoreInput{sc, src, cal, plan, cap, link.board});
@@ -131,25 +182,33 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& options, const Run
   const auto record_start = Clock::now();
   const double record_cpu = process_cpu_seconds();
   out.duration_s = std::chrono::duration<double>(record_start - t0).count();
-  for (RunSink* sink : env.sinks) {
-    try {
-      sink->finish(sc, out, artifacts);
-    } catch (const std::exception& e) {
-      // The verdict cannot stand if it could not be recorded: later sinks show the error.
-      const std::string before = out.status == RunOutcome::Status::Error ? out.reason + "; " : std::string();
-      out.status = RunOutcome::Status::Error;
-      out.failed_phase = Phase::record;
-      out.error_kind = drivers::ErrorKind::none;
-      out.reason = fmt::format("{}record: {}", before, e.what());
+  if (env.observer) env.observer->phase_started(Phase::record);
+  auto finish_sinks = [&] {
+    for (RunSink* sink : env.sinks) {
+      try {
+        sink->finish(sc, out, artifacts);
+      } catch (const std::exception& e) {
+        // The verdict cannot stand if it could not be recorded: later sinks show the error.
+        const std::string before = out.status == RunOutcome::Status::Error ? out.reason + "; " : std::string();
+        out.status = RunOutcome::Status::Error;
+        out.failed_phase = Phase::record;
+        out.error_kind = drivers::ErrorKind::none;
+        // A database that cannot be opened is the user's --db; one that stops working is not.
+        const auto* input = dynamic_cast<const InputError*>(&e);
+        out.error_class = input ? ErrorClass::input : ErrorClass::infrastructure;
+        out.reason = fmt::format("{}record: {}", before, e.what());
+      }
     }
-  }
+  };
+  if (env.observer) env.observer->recording(finish_sinks);
+  else finish_sinks();
   out.phase_times.push_back({Phase::record, std::chrono::duration<double>(Clock::now() - record_start).count(),
                              process_cpu_seconds() - record_cpu});
   return out;
 }
 
 RunOutcome run_scenario(const Scenario& sc, const RunOptions& options) {
-  DatabaseSink db(options.db_path, options.operator_name, options.rig_version);
+  DatabaseSink db(options.db_path, options.identity, options.rig_version);
   RunEnvironment env;
   env.sinks = {&db};
   return run_scenario(sc, options, env);

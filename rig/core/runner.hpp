@@ -24,15 +24,38 @@
 
 namespace rig::core {
 
+// Who tested what (stored with every run; shown by `rig runs`, `rig show`, JUnit, LAVA).
+struct RunIdentity {
+  std::string operator_name;
+  std::string operator_source;        // where the name came from: "--operator", "FILE:LINE", "$USER", "account"
+  std::string dut;                    // the unit under test's serial number; empty: not given
+  std::string station;                // the test station; empty: not given
+};
+
+// Why a run ended in Status::Error, for the exit code (rig/support/errors.hpp) and JUnit's
+// <error type>: input (the scenario, its files or an option: fix them), infrastructure (the
+// board, link, emulator or database did not work: retry), interrupted (a signal).
+enum class ErrorClass { none, input, infrastructure, interrupted };
+std::string_view to_string(ErrorClass c) noexcept;
+// From the phase that failed and the drivers' ErrorKind (never from a message): source,
+// calibrate and plan, and a port string or setting the port refused (usage, bad_config), are
+// input; every other connect or stream failure (not_found, busy, permission, io, timeout,
+// closed, protocol, version_mismatch, board_reset, spawn), score and record are infrastructure.
+ErrorClass classify_error(Phase phase, drivers::ErrorKind kind) noexcept;
+
 struct RunOptions {
   std::optional<std::string> port;    // overrides the scenario's [link] port
+  std::optional<unsigned> baud;       // the line's baud for a serial or RFC 2217 port (lab configuration);
+                                      // a URL's ?baud= wins; the emulator's pacing stays the scenario's
   std::string db_path = rig::db::kDefaultDbPath;  // the convenience run_scenario() only
-  std::string operator_name;          // default: $USER
+  RunIdentity identity;               // empty operator: $USER (DatabaseSink)
   std::string rig_version;
   std::string emulator_path;          // default: vc33-emu next to the rig executable
   std::filesystem::path shared_dir;   // for $SHARED/ replay paths
   // Progress of the stream: (samples done, total). Called from the link's thread.
   std::function<void(std::size_t, std::size_t)> progress;
+  std::size_t sequence = 0;           // the scenario's place in the set (reports list runs in this order)
+  unsigned repetition = 1;            // --repeat: 1 for the first run of the scenario, 2 for the second...
 };
 
 struct PhaseTime {
@@ -44,11 +67,14 @@ struct PhaseTime {
 struct RunOutcome {
   std::string scenario;
   std::filesystem::path file;
+  std::size_t sequence = 0;           // RunOptions::sequence
+  unsigned repetition = 1;            // RunOptions::repetition
   std::int64_t run_id = 0;            // set by the database sink; 0 when not recorded
   enum class Status { Passed, Failed, Error } status = Status::Error;
   std::string reason;                 // failed criteria, or "PHASE: error"
   std::optional<Phase> failed_phase;  // Error: where
   drivers::ErrorKind error_kind = drivers::ErrorKind::none;  // Error in connect/stream: the drivers' kind
+  ErrorClass error_class = ErrorClass::none;                  // Error: input, infrastructure or interrupted
   std::vector<rig::db::Metric> metrics;
   std::vector<rig::db::CriterionRecord> criteria;
   Table2 table2;
@@ -89,9 +115,23 @@ class RunSink {
   virtual void finish(const Scenario& scenario, RunOutcome& outcome, const RunArtifacts& artifacts) = 0;
 };
 
+// Watches one run from outside (progress display, interrupt handling: rig/core/interrupt.hpp).
+// Called on the run's thread.
+class RunObserver {
+ public:
+  virtual ~RunObserver() = default;
+  virtual void phase_started(Phase phase) { (void)phase; }
+  // The connect phase spawned an emulator: its process id (it is stopped when the transport closes).
+  virtual void board_process(long pid) { (void)pid; }
+  // Runs `record` (every sink's begin(), or every sink's finish()) as one step that an interrupt
+  // handler cannot cut in two: it either sees the run before the step or after it.
+  virtual void recording(const std::function<void()>& record) { record(); }
+};
+
 struct RunEnvironment {
   TransportFactory open_transport;  // empty: drivers::open_transport
   std::vector<RunSink*> sinks;      // not owned; put the database sink first
+  RunObserver* observer = nullptr;  // not owned; optional
 };
 
 // Never throws for a failing source, board or link: those end as Status::Error with the phase and
@@ -102,7 +142,9 @@ RunOutcome run_scenario(const Scenario& scenario, const RunOptions& options, con
 // rig::InputError when the database cannot be opened.
 RunOutcome run_scenario(const Scenario& scenario, const RunOptions& options);
 
-// Exit code for a set of outcomes: 0 all passed, 1 some failed, 2 any error.
+// Exit code for a set of outcomes (rig/support/errors.hpp): 2 if any erred on input, else 3 if
+// any erred on infrastructure, else 1 if any failed, else 0. Input first: a retry cannot mend
+// it; infrastructure before acceptance: the set is incomplete, and a retry repeats any failure.
 int exit_code_for(const std::vector<RunOutcome>& outcomes);
 
 }  // namespace rig::core

@@ -154,12 +154,21 @@ ALTER TABLE runs ADD COLUMN failed_phase TEXT;
 ALTER TABLE runs ADD COLUMN error_kind TEXT;
 )sql",
      recover_schema2_failures},
+    {"who and what was tested: the unit under test's serial number, the test station, where the operator's "
+     "name came from",
+     R"sql(
+ALTER TABLE runs ADD COLUMN dut TEXT NOT NULL DEFAULT '';
+ALTER TABLE runs ADD COLUMN station TEXT NOT NULL DEFAULT '';
+ALTER TABLE runs ADD COLUMN operator_source TEXT NOT NULL DEFAULT '';
+CREATE INDEX runs_dut ON runs(dut);
+)sql"},
 };
 constexpr int kLatestVersion = static_cast<int>(sizeof kMigrations / sizeof kMigrations[0]);
 
 [[noreturn]] void fail(sqlite3* db, const std::string& path, const std::string& step, int rc) {
   throw DbError(fmt::format("results database {}: {}: {} (sqlite code {})", path, step,
-                            db ? sqlite3_errmsg(db) : sqlite3_errstr(rc), rc));
+                            db ? sqlite3_errmsg(db) : sqlite3_errstr(rc), rc),
+                rc & 0xFF);
 }
 
 std::string short_sql(const std::string& sql) {
@@ -243,7 +252,8 @@ void exec(sqlite3* db, const std::string& path, const std::string& sql, const st
     std::string msg = err ? err : sqlite3_errstr(rc);
     sqlite3_free(err);
     throw DbError(fmt::format("results database {}: {}: {} (sqlite code {})", path,
-                              step.empty() ? short_sql(sql) : step, msg, rc));
+                              step.empty() ? short_sql(sql) : step, msg, rc),
+                  rc & 0xFF);
   }
 }
 
@@ -503,7 +513,8 @@ const char* kRunSelect =
     "SELECT r.id, COALESCE(s.name, ''), COALESCE(s.sha256, ''), r.status, r.reason, r.started_at, "
     "COALESCE(r.ended_at, ''), r.host, r.operator, r.rig_version, r.port, r.writer_pid, r.sample_count, r.seed, "
     "b.board_id, b.fw_version, b.float_format, r.link_stats, r.signal_unit, r.segments, "
-    "COALESCE(r.failed_phase, ''), COALESCE(r.error_kind, ''), r.recorded_schema "
+    "COALESCE(r.failed_phase, ''), COALESCE(r.error_kind, ''), r.recorded_schema, r.dut, r.station, "
+    "r.operator_source "
     "FROM runs r LEFT JOIN scenarios s ON s.id = r.scenario_id LEFT JOIN boards b ON b.id = r.board_id ";
 
 RunRecord read_run(Stmt& st) {
@@ -530,10 +541,27 @@ RunRecord read_run(Stmt& st) {
   r.failed_phase = st.text(20);
   r.error_kind = st.text(21);
   r.recorded_schema = static_cast<int>(st.i64(22));
+  r.dut = st.text(23);
+  r.station = st.text(24);
+  r.operator_source = st.text(25);
   return r;
 }
 
 }  // namespace
+
+bool DbError::is_infrastructure() const noexcept {
+  switch (sqlite_code_) {
+    case SQLITE_BUSY:
+    case SQLITE_LOCKED:
+    case SQLITE_READONLY:
+    case SQLITE_IOERR:
+    case SQLITE_FULL:
+    case SQLITE_PROTOCOL:
+      return true;
+    default:
+      return false;
+  }
+}
 
 // ---- enums ----
 std::string to_string(RunStatus s) {
@@ -640,7 +668,7 @@ ResultsDb ResultsDb::open(const std::string& path, const OpenOptions& options) {
   if (rc != SQLITE_OK) {
     const std::string msg = raw ? sqlite3_errmsg(raw) : sqlite3_errstr(rc);
     sqlite3_close(raw);
-    throw DbError(fmt::format("results database {}: open: {} (sqlite code {})", path, msg, rc));
+    throw DbError(fmt::format("results database {}: open: {} (sqlite code {})", path, msg, rc), rc & 0xFF);
   }
   ResultsDb db(raw, path);
   sqlite3_extended_result_codes(raw, 0);
@@ -726,10 +754,13 @@ std::int64_t ResultsDb::begin_run(const RunInfo& info) {
   WriteTxn txn(db_, path_);
   Stmt st(db_, path_,
           "INSERT INTO runs (scenario_id, board_id, started_at, host, operator, rig_version, port, status, "
-          "writer_pid, seed) VALUES (?, ?, ?, ?, ?, ?, ?, 'running', ?, ?)");
+          "writer_pid, seed, dut, station, operator_source, recorded_schema) "
+          "VALUES (?, ?, ?, ?, ?, ?, ?, 'running', ?, ?, ?, ?, ?, ?)");
   st.bind(1, info.scenario_ref).bind(2, info.board_ref).bind(3, utc_now_iso8601()).bind(4, this_host());
   st.bind(5, info.operator_name).bind(6, info.rig_version).bind(7, info.port);
   st.bind(8, static_cast<std::int64_t>(::getpid())).bind(9, info.seed);
+  st.bind(10, info.dut).bind(11, info.station).bind(12, info.operator_source);
+  st.bind(13, static_cast<std::int64_t>(kLatestVersion));
   st.run();
   const std::int64_t id = sqlite3_last_insert_rowid(db_);
   txn.commit();
@@ -833,10 +864,11 @@ std::vector<std::int64_t> ResultsDb::recover() {
 
 std::vector<RunRecord> ResultsDb::list_runs(const RunFilter& filter) {
   std::string sql = kRunSelect;
-  sql += "WHERE (?1 IS NULL OR s.name = ?1) AND (?2 IS NULL OR r.started_at >= ?2) ORDER BY r.id";
+  sql += "WHERE (?1 IS NULL OR s.name = ?1) AND (?2 IS NULL OR r.started_at >= ?2) AND (?4 IS NULL OR r.dut = ?4) "
+         "ORDER BY r.id";
   if (filter.limit) sql += " LIMIT ?3";
   Stmt st(db_, path_, sql);
-  st.bind(1, filter.scenario).bind(2, filter.since);
+  st.bind(1, filter.scenario).bind(2, filter.since).bind(4, filter.dut);
   if (filter.limit) st.bind(3, *filter.limit);
   std::vector<RunRecord> out;
   while (st.step()) out.push_back(read_run(st));

@@ -28,10 +28,19 @@ struct sqlite3;
 
 namespace rig::db {
 
-// A database failure; the message names the file and the SQL step.
+// A database failure; the message names the file and the SQL step. sqlite_code() is SQLite's
+// primary result code when SQLite reported it (0 otherwise).
 class DbError : public std::runtime_error {
  public:
-  using std::runtime_error::runtime_error;
+  explicit DbError(const std::string& message, int sqlite_code = 0)
+      : std::runtime_error(message), sqlite_code_(sqlite_code) {}
+  int sqlite_code() const noexcept { return sqlite_code_; }
+  // The database did not work (busy past the timeouts, locked, read-only, disk full, I/O error),
+  // rather than being no usable database: an infrastructure failure (exit 3), not bad input.
+  bool is_infrastructure() const noexcept;
+
+ private:
+  int sqlite_code_;
 };
 
 inline constexpr const char* kDefaultDbPath = "rig-results.sqlite";
@@ -70,6 +79,12 @@ struct RunInfo {
   std::string rig_version;
   std::string port;
   std::optional<std::int64_t> seed;
+  // Who and what was tested (schema 4): the unit under test's serial number as the operator
+  // gave it, the test station, and where the operator's name came from ("--operator",
+  // "rig.toml:3", "$USER", ...). Empty when not given.
+  std::string dut;
+  std::string station;
+  std::string operator_source;
 };
 
 // A measured value (one per name and run; writing a name again replaces it). Whether it passed
@@ -140,6 +155,10 @@ struct RunRecord {
   std::string failed_phase;            // aborted runs: source, calibrate, plan, connect, stream, score, record
   std::string error_kind;              // aborted runs: the drivers' ErrorKind when the link failed
   int recorded_schema = 0;             // schema version the run was written by (2: migrated)
+  // Who and what was tested (schema 4; empty for earlier runs): RunInfo's fields.
+  std::string dut;                     // the unit under test's serial number (--dut)
+  std::string station;                 // the test station (--station, rig.toml)
+  std::string operator_source;         // where operator_name came from: "--operator", "FILE:LINE", "$USER", ...
 };
 
 // What finish_run stores, in one transaction. The status must agree with the criteria: 'passed'
@@ -160,6 +179,7 @@ struct RunFilter {
   std::optional<std::string> scenario;  // exact name
   std::optional<std::string> since;     // ISO-8601 date or date-time (UTC); started_at >= since
   std::optional<std::int64_t> limit;
+  std::optional<std::string> dut;       // exact serial number (--dut)
 };
 
 struct StreamInfo {

@@ -64,6 +64,9 @@ nlohmann::json run_to_json(const RunRecord& r, std::span<const Metric> metrics,
   j["ended_at"] = r.ended_at.empty() ? nlohmann::json(nullptr) : nlohmann::json(r.ended_at);
   j["host"] = r.host;
   j["operator"] = r.operator_name;
+  j["operator_source"] = text_or_null(r.operator_source);
+  j["dut"] = text_or_null(r.dut);
+  j["station"] = text_or_null(r.station);
   j["rig_version"] = r.rig_version;
   j["port"] = r.port;
   j["writer_pid"] = r.writer_pid;

@@ -1,6 +1,7 @@
 // One JSON shape for a run, shared by `rig runs --json`, `rig show --json` and `rig run --json`:
 //   {"id", "scenario", "scenario_sha256", "status", "reason", "started_at", "ended_at" (null while
-//    running), "host", "operator", "rig_version", "port", "writer_pid", "sample_count", "seed" (or
+//    running), "host", "operator", "operator_source", "dut", "station" (the last three null when
+//    not recorded: runs before schema 4), "rig_version", "port", "writer_pid", "sample_count", "seed" (or
 //    null), "board": {"board_id", "fw_version" ("major.minor"), "float_format"} or null,
 //    "link_stats" (object or null), "signal_unit", "segments" (object or null),
 //    "failed_phase" and "error_kind" (null unless aborted with them), "recorded_schema",

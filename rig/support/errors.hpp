@@ -11,11 +11,29 @@
 
 namespace rig {
 
-// Exit codes of every `rig` command.
+// Exit codes of every `rig` command (README "Exit codes", `rig --help`). CI retries 3, never 1 or 2.
 enum ExitCode : int {
-  kExitOk = 0,           // success; for `rig run`: every acceptance criterion passed
-  kExitAcceptance = 1,   // `rig run`: at least one acceptance criterion failed
-  kExitError = 2,        // bad input or usage, link failure, I/O error
+  kExitOk = 0,              // success; for `rig run`: every acceptance criterion passed
+  kExitAcceptance = 1,      // `rig run`: at least one acceptance criterion failed
+  kExitError = 2,           // usage or bad input: an option, a scenario or configuration file, a --db that is no database
+  kExitInfrastructure = 3,  // the board, link, emulator or database did not work: port busy, board not answering...
+  kExitSighup = 129,        // `rig run` interrupted by SIGHUP (128 + signal number)
+  kExitSigint = 130,        // ... by SIGINT (Ctrl-C)
+  kExitSigterm = 143,       // ... by SIGTERM
+};
+
+// The text `--help` of every command ends with.
+inline constexpr const char* kExitCodesHelp =
+    "Exit codes: 0 passed; 1 an acceptance criterion failed; 2 usage or bad input (option, scenario, configuration, "
+    "--db); 3 infrastructure (board or link not answering, port busy, emulator failed to start, database busy or "
+    "unwritable); 129/130/143 interrupted by SIGHUP/SIGINT/SIGTERM (rig run records the run as aborted). Several "
+    "scenarios: the first of 2, 3, 1 that applies.";
+
+// The rig's surroundings failed, not the input: a database that is busy or cannot be written, a
+// device or process that does not answer. Exit 3.
+class InfrastructureError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
 };
 
 // Bad input: names the source (file or option), and where known the line and field.

@@ -145,9 +145,8 @@ TEST_F(RunCli, FailedCriterionExitsOneAndSaysWhich) {
   EXPECT_NE(r.out.find("FAILED  strict"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("variance_reduction = "), std::string::npos) << r.out;
   std::string xml = slurp(dir_ / "j.xml");
-  EXPECT_NE(xml.find("<testcase classname=\"rig.scenario\" name=\"strict\""), std::string::npos) << xml;
-  EXPECT_NE(xml.find("<failure message=\"variance_reduction"), std::string::npos) << xml;
-  EXPECT_NE(xml.find("<property name=\"variance_reduction\""), std::string::npos) << xml;
+  EXPECT_NE(xml.find("<testcase classname=\"strict\" name=\"variance_reduction\""), std::string::npos) << xml;
+  EXPECT_NE(xml.find("<failure type=\"acceptance\" message=\"variance_reduction = "), std::string::npos) << xml;
 }
 
 // Issue #9's acceptance bug: a criterion limited on two sides, failing on one. Every view of the
@@ -216,10 +215,10 @@ TEST_F(RunCli, BadScenarioExitsTwoNamingFileLineKey) {
   EXPECT_FALSE(fs::exists(db_)) << "nothing should be stored for an invalid scenario";
 }
 
-TEST_F(RunCli, MissingPortExitsTwoAndRecordsAbortedRun) {
+TEST_F(RunCli, MissingPortExitsThreeAndRecordsAbortedRun) {
   auto s = scenario("noport", "", kPaperCriteria, 1000);
   Cmd r = run(rig("run " + s.string() + " --db " + db_ + " --port pty:/dev/does-not-exist 2>&1"));
-  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_EQ(r.code, 3) << r.out;  // infrastructure: the board is not there
   EXPECT_NE(r.out.find("/dev/does-not-exist"), std::string::npos) << r.out;
   Cmd l = run(std::string(RIG_BINARY) + " runs --db " + db_ + " --json");
   ASSERT_EQ(l.code, 0);

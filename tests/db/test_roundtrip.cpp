@@ -49,7 +49,7 @@ TEST(RoundTrip, RunMetricsStreams) {
   auto db = ResultsDb::open(dir.file("r.sqlite"));
   const auto board = db.upsert_board({0xC33u, (1u << 16) | 4u, "c3x"});
   const auto scen = db.upsert_scenario("nightly-paper", "scenarios/nightly/paper.toml", "samples = 1000\n");
-  RunInfo info{scen, board, "alice", "0.1.0+abc", "/dev/ttyUSB0", 42};
+  RunInfo info{scen, board, "alice", "0.1.0+abc", "/dev/ttyUSB0", 42, "SN-0042", "bench-1", "--operator"};
   const auto id = db.begin_run(info);
 
   auto r = db.get_run(id);
@@ -92,6 +92,9 @@ TEST(RoundTrip, RunMetricsStreams) {
   EXPECT_EQ(r->sample_count, 5010);
   EXPECT_EQ(r->scenario, "nightly-paper");
   EXPECT_EQ(r->operator_name, "alice");
+  EXPECT_EQ(r->dut, "SN-0042");
+  EXPECT_EQ(r->station, "bench-1");
+  EXPECT_EQ(r->operator_source, "--operator");
   EXPECT_EQ(r->port, "/dev/ttyUSB0");
   EXPECT_EQ(r->seed, 42);
   ASSERT_TRUE(r->board);
