@@ -93,7 +93,9 @@ int main(int argc, char** argv) {
   app.add_flag("--realtime", board.realtime,
                "the board takes real time to compute: a request's reply leaves no earlier than its "
                "modelled cycles / (cpu_hz/2) after the CPU could start it (requests queue)");
-  app.footer(vc33::defect_help());
+  app.footer(vc33::defect_help() +
+             "\nExit codes: 0 SIGINT or SIGTERM, --exit-after-frames reached, --help, --version; 2 bad usage, or the link "
+             "could not be set up or failed; 3 --die-after-samples reached (a simulated board death).");
   app.set_version_flag("--version", std::string(VC33_EMU_VERSION));
 
   try {

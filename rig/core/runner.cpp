@@ -106,8 +106,8 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& options, const Run
   Phase phase = Phase::source;
   auto timed = [&](Phase p, auto&& work) {
     phase = p;
-    drivers::logging::get("run").info("{}: phase {}", sc.name, to_string(p));
     if (env.observer) env.observer->phase_started(p);
+    drivers::logging::get("run").info("{}: phase {}", sc.name, to_string(p));  // after: an interrupt then names it
     const auto start = Clock::now();
     const double cpu = process_cpu_seconds();
     auto result = work();
