@@ -136,6 +136,9 @@ void RunControl::SlotObserver::recording(const std::function<void()>& record) {
   std::unique_lock lock(control_.mutex_);
   control_.park_if_stopped(lock);
   record();  // under the lock: the watcher sees the run before this step or after it
+  // The sinks' finish() (the runner enters phase record first): the run is complete, and an
+  // interrupt from here on must not record it again.
+  if (control_.jobs_.at(slot_).phase == Phase::record) control_.active_.at(slot_) = false;
 }
 
 std::vector<RunControl::Job> RunControl::stop_all(std::chrono::milliseconds grace) {

@@ -1,4 +1,4 @@
-// Interrupted runs (docs/database.md "Interrupted runs"): SIGINT, SIGTERM or SIGHUP during
+// Interrupted runs (docs/database.md "Interrupted runs", docs/lab.md): SIGINT, SIGTERM or SIGHUP during
 // `rig run`. The run threads are not asked to unwind (a model fit or a blocked read would not
 // notice); instead a watcher thread, woken through a self-pipe by the async-signal handler,
 // stops every run where it is (RunControl), stops the emulators they spawned, records the runs as

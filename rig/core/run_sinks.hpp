@@ -90,7 +90,7 @@ struct SuiteInfo {
   std::string database;
 };
 
-// JUnit XML in the form Jenkins' JUnit reporter reads (docs/scenarios.md "JUnit"): one
+// JUnit XML in the form Jenkins' JUnit reporter reads (docs/lab.md "JUnit"): one
 // <testsuite> with timestamp and hostname; one <testcase> per criterion (classname = scenario,
 // name = criterion, value, unit and limit in its <system-out> and, when it fails, in the
 // <failure> message); an erroring scenario is one testcase "run" with <error type="input"|
@@ -132,7 +132,7 @@ class JUnitSink final : public RunSink {
   std::string write_error_;
 };
 
-// LAVA test-case signals (lava-dispatcher's lava-test-shell, docs/scenarios.md "LAVA"): per run
+// LAVA test-case signals (lava-dispatcher's lava-test-shell, docs/lab.md "LAVA"): per run
 // a test set named after the scenario, one test case per criterion
 //   <LAVA_SIGNAL_TESTCASE TEST_CASE_ID=criterion RESULT=pass|fail MEASUREMENT=V UNITS=U>
 // (no MEASUREMENT/UNITS when the value was not measured), and a case "run" RESULT=fail for a

@@ -124,7 +124,8 @@ class RunObserver {
   // The connect phase spawned an emulator: its process id (it is stopped when the transport closes).
   virtual void board_process(long pid) { (void)pid; }
   // Runs `record` (every sink's begin(), or every sink's finish()) as one step that an interrupt
-  // handler cannot cut in two: it either sees the run before the step or after it.
+  // handler cannot cut in two: it either sees the run before the step or after it. The runner
+  // calls phase_started(Phase::record) just before the finish() step, never before begin().
   virtual void recording(const std::function<void()>& record) { record(); }
 };
 

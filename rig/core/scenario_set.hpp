@@ -1,4 +1,4 @@
-// Which scenario files a `rig run DIR|FILE|SUITE...` means (docs/scenarios.md "Sets of
+// Which scenario files a `rig run DIR|FILE|SUITE...` means (docs/lab.md "Selecting
 // scenarios"):
 //   FILE.toml    that scenario
 //   DIR          every *.toml and *.suite under it, recursively, in sorted order (entries of a
