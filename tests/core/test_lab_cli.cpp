@@ -24,6 +24,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "cli_support.hpp"
 #include "drivers/port_lock.hpp"
 #include "rig/db/results_db.hpp"
 
@@ -31,29 +32,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct Cmd {
-  int code = -1;
-  std::string out;
-};
-
-Cmd run(const std::string& cmd) {
-  Cmd r;
-  FILE* p = ::popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
-  const int st = ::pclose(p);
-  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
+using rig::test::Cmd;
+using rig::test::run;
+using rig::test::slurp;
 
 std::size_t count_of(const std::string& text, const std::string& what) {
   std::size_t n = 0;

@@ -36,12 +36,13 @@ endif()
 set_tests_properties(lab.labgrid_example PROPERTIES SKIP_RETURN_CODE 77 LABELS lab TIMEOUT 300)
 
 # `rig run --format lava` through lava-dispatcher's own signal pattern and parsing code, taken
-# from Debian's package at test time (downloaded once into the build tree, never installed or
-# committed). Skipped (77) only where the package cannot be had.
+# from Debian's package at test time (downloaded once into build/lava-dispatcher/ of the checkout,
+# shared by build/ and build-asan/ so CI fetches it once; never installed or committed). Skipped
+# (77) only where the package cannot be had.
 if(EXISTS ${RIG_LAB_PYTHON})
   add_test(NAME lab.lava_signals
     COMMAND ${RIG_LAB_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_lava_signals.py
-      --rig $<TARGET_FILE:rig> --emulator $<TARGET_FILE:vc33-emu> --cache ${CMAKE_BINARY_DIR}/lava-dispatcher --source ${CMAKE_SOURCE_DIR})
+      --rig $<TARGET_FILE:rig> --emulator $<TARGET_FILE:vc33-emu> --cache ${CMAKE_SOURCE_DIR}/build/lava-dispatcher --source ${CMAKE_SOURCE_DIR})
 else()
   add_test(NAME lab.lava_signals
     COMMAND sh -c "echo 'SKIPPED: no ${RIG_LAB_PYTHON} (Debian python3)'; exit 77")
