@@ -93,6 +93,7 @@ class ProgressLine final : public rig::core::StatusLine {
     std::lock_guard lock(mutex_);
     slots_[slot].phase = std::string(rig::core::to_string(p));
     slots_[slot].phase_start = Clock::now();
+    if (!quiet_) draw_locked();  // at once: a short phase shows too
   }
   void samples(unsigned slot, std::size_t done, std::size_t total) {
     std::lock_guard lock(mutex_);

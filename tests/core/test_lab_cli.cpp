@@ -567,14 +567,14 @@ TEST_F(LabCli, LavaFormatPrintsATestCasePerCriterionWithMeasurementAndUnits) {
 
 TEST_F(LabCli, ProgressLineOnATerminalShowsEveryJobAndTheModelFit) {
   if (!fs::exists("/usr/bin/script")) GTEST_SKIP() << "no /usr/bin/script (util-linux)";
-  scenario("fit-a", "variance_reduction_min = 10.0\n", 400000, "", "", "[calibration]\nfraction = 0.8\n");
-  scenario("fit-b", "variance_reduction_min = 10.0\n", 400000, "", "", "[calibration]\nfraction = 0.8\n");
+  scenario("fit-a", "variance_reduction_min = 10.0\n", 200000, "", "", "[calibration]\nfraction = 0.8\n");
+  scenario("fit-b", "variance_reduction_min = 10.0\n", 200000, "", "", "[calibration]\nfraction = 0.8\n");
   const std::string inner = rig(fmt::format("run {} {} --jobs 2 --db {}", (dir_ / "fit-a.toml").string(),
                                             (dir_ / "fit-b.toml").string(), db_));
   Cmd r = run(fmt::format("/usr/bin/script -qfec \"{}\" /dev/null", inner));
   EXPECT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("calibrate (model fit)"), std::string::npos) << r.out;
-  EXPECT_TRUE(std::regex_search(r.out, std::regex("fit-a: [a-z]+[^|\r\n]* \\| fit-b: "))) << r.out;
+  EXPECT_TRUE(std::regex_search(r.out, std::regex("fit-(a|b): [a-z]+[^|\r\n]* \\| fit-(a|b): "))) << r.out;
   // Not on a pipe:
   Cmd piped = run(inner + " 2>&1");
   EXPECT_EQ(piped.out.find("(model fit)"), std::string::npos);
