@@ -275,14 +275,14 @@ class Child {
     }
     return out;
   }
-  // Drains stderr and waits; the exit code (128 + n for a signal death).
+  // Drains stderr and waits; the exit code, or -N for a death by signal N (the rig must exit, not die).
   int finish() {
     char buf[4096];
     for (ssize_t n; (n = ::read(fd_, buf, sizeof buf)) > 0;) err_.append(buf, static_cast<std::size_t>(n));
     int st = 0;
     ::waitpid(pid_, &st, 0);
     reaped_ = true;
-    return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -WTERMSIG(st);
   }
   pid_t pid() const { return pid_; }
   const std::string& err() const { return err_; }
