@@ -303,6 +303,11 @@ TEST_F(LabCli, SigtermDuringTheStreamRecordsTheRunAbortedStopsTheEmulatorAndLeav
   Child rig_process(rig(fmt::format("--log-level info run {} {} --db {} --junit {} >/dev/null", (dir_ / "first.toml").string(),
                                     (dir_ / "second.toml").string(), db_, xml.string())));
   ASSERT_TRUE(rig_process.wait_for("second: phase stream")) << rig_process.err();
+  // Valid after every finished scenario: the first one is in it already.
+  EXPECT_NE(slurp(xml).find("<testcase classname=\"first\" name=\"variance_reduction\""), std::string::npos);
+  if (fs::exists(kXmllint)) {
+    EXPECT_EQ(junit_schema_errors(xml), "") << slurp(xml);
+  }
   const auto emulators = rig_process.children();
   ASSERT_EQ(emulators.size(), 1u) << "the spawned emulator of the run in progress";
   ::kill(rig_process.pid(), SIGTERM);
