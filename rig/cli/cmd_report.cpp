@@ -15,6 +15,7 @@
 #include "reports/report.hpp"
 #include "rig/cli/command.hpp"
 #include "rig/cli/db_commands.hpp"
+#include "rig/core/lab_config.hpp"
 #include "rig/db/results_db.hpp"
 #include "rig/db/run_view.hpp"
 #include "rig/support/errors.hpp"
@@ -24,7 +25,7 @@ namespace {
 
 struct ReportOpts {
   std::string run;
-  std::string db = rig::db::kDefaultDbPath;
+  std::string db;  // empty: $RIG_DB, rig.toml, rig-results.sqlite (rig::core::resolve_database)
   std::string out;
   std::string pdf;
   bool trend = false;
@@ -40,7 +41,7 @@ const bool registered = rig::cli::register_command(
      [](CLI::App& sub) -> rig::cli::Runner {
        auto o = std::make_shared<ReportOpts>();
        sub.add_option("RUN", o->run, "run id (see `rig runs`), or `latest`; omit with --trend");
-       sub.add_option("--db", o->db, "results database file")->capture_default_str();
+       sub.add_option("--db", o->db, "results database file (default: $RIG_DB, rig.toml's database, else rig-results.sqlite)");
        sub.add_option("--out", o->out, "HTML file to write")->required();
        sub.add_option("--pdf", o->pdf, "also render the report to this PDF (headless Chromium)");
        sub.add_flag("--trend", o->trend, "trend of every criterion over the runs instead of one run");
@@ -49,9 +50,11 @@ const bool registered = rig::cli::register_command(
        sub.add_option("--paper", o->paper, "page size of the print layout and the PDF: a4 or letter")
            ->check(CLI::IsMember({"a4", "letter"}))
            ->capture_default_str();
-       sub.footer("Exit codes: 0 written; 2 bad input, no such run or database, a PDF that could not be made; 3 written, "
-                  "but the run's stored data is damaged (a stream fails its CRC-32 or is missing): the report says so.");
+       sub.footer("Exit codes: 0 written; 2 bad input, no such run or database, a PDF that could not be made; 3 infrastructure "
+                  "(database busy or unreadable); 4 written, but the run's stored data is damaged (a stream fails its "
+                  "CRC-32 or is missing): the report says so. (rig run: 129/130/143 interrupted by SIGHUP/SIGINT/SIGTERM.)");
        return [o] {
+         o->db = rig::core::resolve_database(o->db).value;
          if (o->trend && !o->run.empty())
            throw rig::InputError("RUN", std::nullopt, o->run, "give either a run id or --trend, not both");
          if (!o->trend && o->run.empty()) throw rig::InputError("RUN", "a run id is required (or --trend)");

@@ -20,36 +20,16 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "cli_support.hpp"
 #include "rig/db/results_db.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-struct Cmd {
-  int code = -1;
-  std::string out;
-};
-
-// Runs a shell command, capturing stdout (stderr to a file so messages can be checked too).
-Cmd run(const std::string& cmd) {
-  Cmd r;
-  FILE* p = ::popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
-  int st = ::pclose(p);
-  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
+using rig::test::Cmd;
+using rig::test::run;
+using rig::test::slurp;
 
 class RunCli : public ::testing::Test {
  protected:
@@ -145,9 +125,8 @@ TEST_F(RunCli, FailedCriterionExitsOneAndSaysWhich) {
   EXPECT_NE(r.out.find("FAILED  strict"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("variance_reduction = "), std::string::npos) << r.out;
   std::string xml = slurp(dir_ / "j.xml");
-  EXPECT_NE(xml.find("<testcase classname=\"rig.scenario\" name=\"strict\""), std::string::npos) << xml;
-  EXPECT_NE(xml.find("<failure message=\"variance_reduction"), std::string::npos) << xml;
-  EXPECT_NE(xml.find("<property name=\"variance_reduction\""), std::string::npos) << xml;
+  EXPECT_NE(xml.find("<testcase classname=\"strict\" name=\"variance_reduction\""), std::string::npos) << xml;
+  EXPECT_NE(xml.find("<failure type=\"acceptance\" message=\"variance_reduction = "), std::string::npos) << xml;
 }
 
 // Issue #9's acceptance bug: a criterion limited on two sides, failing on one. Every view of the
@@ -216,10 +195,10 @@ TEST_F(RunCli, BadScenarioExitsTwoNamingFileLineKey) {
   EXPECT_FALSE(fs::exists(db_)) << "nothing should be stored for an invalid scenario";
 }
 
-TEST_F(RunCli, MissingPortExitsTwoAndRecordsAbortedRun) {
+TEST_F(RunCli, MissingPortExitsThreeAndRecordsAbortedRun) {
   auto s = scenario("noport", "", kPaperCriteria, 1000);
   Cmd r = run(rig("run " + s.string() + " --db " + db_ + " --port pty:/dev/does-not-exist 2>&1"));
-  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_EQ(r.code, 3) << r.out;  // infrastructure: the board is not there
   EXPECT_NE(r.out.find("/dev/does-not-exist"), std::string::npos) << r.out;
   Cmd l = run(std::string(RIG_BINARY) + " runs --db " + db_ + " --json");
   ASSERT_EQ(l.code, 0);

@@ -339,14 +339,14 @@ TEST_F(Reports, MillionSampleRecordIsDrawnAsEnvelopes) {
   EXPECT_EQ(counts[0], 2u * static_cast<std::size_t>(900 - rig::reports::Plot::kDefaultLeft - rig::reports::Plot::kRight));
 }
 
-TEST_F(Reports, DamagedStreamsAreStatedOnThePageAndExitThree) {
+TEST_F(Reports, DamagedStreamsAreStatedOnThePageAndExitFour) {
   for (const auto& [name, why] : {std::pair<std::string, std::string>{"corrupt", "CRC-32 mismatch"},
                                   std::pair<std::string, std::string>{"missing", "is missing from the database"}}) {
     SCOPED_TRACE(name);
     const auto out = (*out_ / (name + ".html")).string(), err = (*out_ / (name + ".err")).string();
     EXPECT_EQ(shell(fmt::format("'{}' report {} --db '{}' --out '{}' 2>'{}' >/dev/null", RIG_EXE, id(name),
                                 fx::results_db().string(), out, err)),
-              3);
+              4);  // rig::kExitDamaged
     EXPECT_TRUE(has(slurp(err), why)) << slurp(err);
     const std::string html = slurp(out);
     const auto banner = html.find("STORED DATA DAMAGED");

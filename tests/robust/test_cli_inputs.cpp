@@ -300,7 +300,7 @@ TEST(Errors, AnErrorBeforeTheStreamSaysNoSampleWasStreamed) {
   Workdir d;
   d.write("tiny.toml", tiny_scenario());
   const Cmd c = d.rig("run tiny.toml --db v.sqlite --port tcp://127.0.0.1:1");
-  EXPECT_EQ(c.code, 2) << c.all();
+  EXPECT_EQ(c.code, 3) << c.all();  // infrastructure: nothing listens there
   EXPECT_NE(c.out.find("(0 of 2000 samples streamed"), std::string::npos) << c.out;
   d.write("ok.toml", tiny_scenario("ok"));
   const Cmd ok = d.rig("run ok.toml --db v.sqlite" + emulator_flag());
