@@ -7,6 +7,7 @@ option(RIG_BUILD_BENCH      "Build the Google Benchmark programs"         ON)
 option(RIG_WARNINGS_AS_ERRORS "Treat compiler warnings as errors"          OFF)
 option(RIG_SANITIZE         "Build with AddressSanitizer + UBSan"          OFF)
 option(RIG_BUILD_FUZZERS    "Build libFuzzer targets (needs clang)"        OFF)
+option(RIG_PCH              "Precompile the heavy third-party headers"     ON)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -85,4 +86,18 @@ if(RIG_BUILD_TESTS)
 endif()
 if(RIG_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+
+# ---- build time (docs/performance.md "Build and CI") ----
+# The heavy third-party headers are parsed once per target, not once per file: CLI11, JSON, fmt
+# and Eigen take most of a command's or a phase's compile time (RIG_PCH, above; tests/CMakeLists.txt
+# does the same for the test executables).
+if(RIG_PCH)
+  target_precompile_headers(rig PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp> <fmt/format.h> <filesystem> <string>
+                            <vector>)
+  target_precompile_headers(rig_core PRIVATE <nlohmann/json.hpp> <fmt/format.h> <Eigen/Core> <filesystem> <string>
+                            <vector>)
+  foreach(lib rig_db rig_reports)
+    target_precompile_headers(${lib} PRIVATE <nlohmann/json.hpp> <fmt/format.h> <filesystem> <string> <vector>)
+  endforeach()
 endif()

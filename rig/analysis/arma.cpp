@@ -290,7 +290,6 @@ std::vector<double> arma_residuals(std::span<const double> x, std::span<const do
   return v;
 }
 
-std::vector<ArmaOrder> paper_model_orders() { return {{1, 0}, {2, 0}, {3, 0}, {1, 1}, {2, 1}}; }
 
 ModelSelection select_model(std::span<const ArmaFit> fits, std::string_view rule) {
   if (fits.empty()) throw std::invalid_argument("select_model: no fitted models");

@@ -95,7 +95,8 @@ ArmaFit fit_arma(std::span<const double> x, ArmaOrder order, const FitOptions& o
 // same results).
 std::vector<ArmaFit> fit_arma_models(std::span<const double> x, std::span<const ArmaOrder> orders,
                                      const FitOptions& options = {});
-std::vector<ArmaOrder> paper_model_orders();
+// The paper's candidate orders: AR(1), AR(2), AR(3), ARMA(1,1), ARMA(2,1).
+inline std::vector<ArmaOrder> paper_model_orders() { return {{1, 0}, {2, 0}, {3, 0}, {1, 1}, {2, 1}}; }
 
 // Exact Gaussian log-likelihood of x under the ARMA model:
 //   loglik = -n/2 ln(2 pi) - 1/2 sum_k ln(F_k) - 1/2 sum_k v_k^2 / F_k,

@@ -686,18 +686,6 @@ double c3x_word_to_double(std::uint32_t word) noexcept {
   return std::ldexp(mantissa, exponent);
 }
 
-std::string format_limits(const std::string& comparison, std::optional<double> lower, std::optional<double> upper) {
-  auto num = [](std::optional<double> v) { return v ? fmt::format("{:g}", *v) : std::string("?"); };
-  if (comparison == "within") return fmt::format("within [{}, {}]", num(lower), num(upper));
-  if (comparison == ">=" || comparison == ">") return fmt::format("{} {}", comparison, num(lower));
-  if (comparison == "<=" || comparison == "<") return fmt::format("{} {}", comparison, num(upper));
-  if (comparison == "==") return fmt::format("== {}", num(lower ? lower : upper));
-  return comparison;
-}
-
-std::string CriterionRecord::limit_text() const { return format_limits(comparison, lower, upper); }
-std::string CriterionRecord::verdict() const { return !pass ? "fail" : marginal ? "marginal" : "pass"; }
-
 Stream Stream::from_doubles(StreamKind kind, double rate_hz, std::span<const double> v, StreamEncoding enc) {
   if (enc == StreamEncoding::kC3x32) throw std::invalid_argument("Stream::from_doubles: use from_c3x_words");
   Stream s;

@@ -70,8 +70,7 @@ set(target_sources_fuzz_csv_record tests/fuzz/fuzz_csv_record.cpp rig/analysis/r
 set(target_sources_fuzz_model_file tests/fuzz/fuzz_model_file.cpp rig/analysis/model_file.cpp rig/analysis/record_io.cpp
     rig/analysis/synth.cpp rig/analysis/rng.cpp)
 set(target_sources_fuzz_scenario tests/fuzz/fuzz_scenario.cpp rig/core/scenario.cpp rig/core/metric_registry.cpp
-    drivers/board_types.cpp dsp-bridge/wire/wire_names.c rig/analysis/arma.cpp rig/analysis/arma_init.cpp
-    rig/db/results_db.cpp)
+    drivers/board_types.cpp dsp-bridge/wire/wire_names.c rig/db/criterion_text.cpp)
 
 foreach(target fuzz_csv_record fuzz_model_file fuzz_scenario)
   set(objs)
