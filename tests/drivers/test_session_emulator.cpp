@@ -101,7 +101,12 @@ FaultPlan one_percent() {
 TEST(SessionEmulator, CleanRunOverPtyFiltersEverySample) {
   REQUIRE_EMULATOR();
   auto emu = spawn({});
-  LinkRun r = run_session(*emu, input());
+  // A clean line loses nothing, so a retransmission here could only be the timer firing before a
+  // reply: the fault tests' 5 ms floor does on a loaded machine (or under ASan) when the
+  // emulator is descheduled. 500 ms keeps "nothing retransmitted" a statement about the link.
+  SessionOptions o = test_options();
+  o.min_frame_timeout_ms = 500;
+  LinkRun r = run_session(*emu, input(), o);
   ASSERT_TRUE(r.result.ok) << r.result.error->message << "\n" << r.result.stats.to_json().dump();
   EXPECT_EQ(r.result.samples_done, kSamples);
   const LinkStats& s = r.result.stats;
