@@ -74,6 +74,8 @@ set(RIG_VERSION_STRING "${PROJECT_VERSION}+${RIG_GIT_DESCRIBE}")
 
 # ---- modules; dependencies point one way: dsp-bridge <- drivers <- rig <- reports/cli ----
 # hostio (pty, raw tty, TCP) sits below both the emulator and drivers; board code never uses it.
+# Each module exports only its own headers (cmake/rig_module.cmake; docs/architecture.md "Layers").
+include(cmake/rig_module.cmake)
 add_subdirectory(hostio)
 add_subdirectory(dsp-bridge)
 add_subdirectory(drivers)

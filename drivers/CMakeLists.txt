@@ -6,10 +6,7 @@ file(GLOB RIG_DRIVERS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cp
 add_library(rig_drivers STATIC ${RIG_DRIVERS_SOURCES})
 add_library(rig::drivers ALIAS rig_drivers)
 # Headers are included as "drivers/xxx.hpp".
-target_include_directories(rig_drivers PUBLIC ${CMAKE_SOURCE_DIR})
+rig_module_headers(rig_drivers drivers)
 target_link_libraries(rig_drivers
   PUBLIC dsp_wire Boost::headers Threads::Threads nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog
   PRIVATE hostio rig_warnings PkgConfig::LIBSERIALPORT)
-if(TARGET dsp_c3x)
-  target_link_libraries(rig_drivers PUBLIC dsp_c3x)
-endif()

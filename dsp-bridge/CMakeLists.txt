@@ -4,7 +4,5 @@ add_library(dsp_platform INTERFACE)
 target_include_directories(dsp_platform INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/platform)
 
 foreach(sub c3x wire filter firmware emulator)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
-    add_subdirectory(${sub})
-  endif()
+  add_subdirectory(${sub})
 endforeach()

@@ -5,5 +5,5 @@
 add_library(hostio STATIC pty.cpp tcp.cpp)
 add_library(rig::hostio ALIAS hostio)
 # Headers are included as "hostio/xxx.hpp".
-target_include_directories(hostio PUBLIC ${CMAKE_SOURCE_DIR})
+rig_module_headers(hostio hostio)
 target_link_libraries(hostio PUBLIC Boost::headers Threads::Threads PRIVATE rig_warnings)

@@ -5,7 +5,7 @@ find_package(OpenSSL REQUIRED COMPONENTS Crypto)  # SHA-256 of records (record_i
 pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)  # autocovariances (libfftw3-dev)
 add_library(rig_analysis STATIC ${RIG_ANALYSIS_SOURCES})
 add_library(rig::analysis ALIAS rig_analysis)
-target_include_directories(rig_analysis PUBLIC ${CMAKE_SOURCE_DIR})
+rig_module_headers(rig_analysis rig/analysis)
 target_link_libraries(rig_analysis
   PUBLIC rig::support Eigen3::Eigen Boost::headers
   PRIVATE rig_warnings fmt::fmt tomlplusplus::tomlplusplus OpenSSL::Crypto PkgConfig::FFTW3)

@@ -2,12 +2,7 @@
 file(GLOB RIG_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(rig_core STATIC ${RIG_CORE_SOURCES})
 add_library(rig::core ALIAS rig_core)
-target_include_directories(rig_core PUBLIC ${CMAKE_SOURCE_DIR})
+rig_module_headers(rig_core rig/core)
 target_link_libraries(rig_core
-  PUBLIC rig::support rig::analysis
+  PUBLIC rig::support rig::analysis rig::db rig::drivers dsp_platform dsp_c3x dsp_filter dsp_filter_host
   PRIVATE rig_warnings fmt::fmt tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
-foreach(lib rig_db rig_drivers dsp_filter_host dsp_filter dsp_c3x dsp_wire)
-  if(TARGET ${lib})
-    target_link_libraries(rig_core PUBLIC ${lib})
-  endif()
-endforeach()

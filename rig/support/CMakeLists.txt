@@ -3,5 +3,5 @@
 find_package(OpenSSL REQUIRED)
 add_library(rig_support STATIC input_limits.cpp output_file.cpp text.cpp)
 add_library(rig::support ALIAS rig_support)
-target_include_directories(rig_support PUBLIC ${CMAKE_SOURCE_DIR})
+rig_module_headers(rig_support rig/support)
 target_link_libraries(rig_support PUBLIC fmt::fmt OpenSSL::Crypto PRIVATE rig_warnings)

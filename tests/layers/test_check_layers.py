@@ -1,0 +1,110 @@
+#!/usr/bin/python3
+"""scripts/check-layers.py must reject what it exists to reject: each case builds a small tree in
+a temporary directory and runs the script on it as CTest runs it on the repository."""
+
+import os
+import subprocess
+import sys
+import tempfile
+import unittest
+
+SCRIPT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "scripts", "check-layers.py")
+
+
+def run(files):
+    with tempfile.TemporaryDirectory() as root:
+        for rel, text in files.items():
+            path = os.path.join(root, rel)
+            os.makedirs(os.path.dirname(path), exist_ok=True)
+            with open(path, "w", encoding="utf-8") as fh:
+                fh.write(text)
+        p = subprocess.run([sys.executable, SCRIPT, root], capture_output=True, text=True)
+        return p.returncode, p.stdout + p.stderr
+
+
+# A tree that keeps the rule: core uses drivers, drivers uses the wire by its bare name, a test
+# uses everything.
+CLEAN = {
+    "dsp-bridge/platform/dsp_types.h": "",
+    "dsp-bridge/wire/wire.h": '#include "dsp_types.h"\n',
+    "drivers/link.hpp": '#include "wire.h"\n',
+    "rig/core/runner.cpp": '#include "drivers/link.hpp"\n',
+    "reports/report.cpp": '#include "rig/db/view.hpp"\n',
+    "rig/db/view.hpp": "",
+    "tests/core/test.cpp": '#include "rig/core/runner.cpp"\n#include "helper.hpp"\n',
+    "tests/core/helper.hpp": "",
+}
+
+
+class CheckLayers(unittest.TestCase):
+    def test_clean_tree_passes(self):
+        rc, out = run(CLEAN)
+        self.assertEqual(rc, 0, out)
+        self.assertIn("all in the allowed direction, no cycle", out)
+
+    def test_upward_include_rejected_with_file_line_and_rule(self):
+        tree = dict(CLEAN)
+        tree["drivers/session.cpp"] = '// a comment\n#include "rig/core/runner.cpp"\n'
+        rc, out = run(tree)
+        self.assertEqual(rc, 1, out)
+        self.assertIn('drivers/session.cpp:2: #include "rig/core/runner.cpp": drivers -> rig/core is not allowed '
+                      '(drivers may include only dsp-bridge/platform, dsp-bridge/wire, hostio)', out)
+
+    def test_reports_may_not_reach_core_or_sqlite_side(self):
+        tree = dict(CLEAN)
+        tree["rig/core/scenario.hpp"] = ""
+        tree["reports/trend.cpp"] = '#include "rig/core/scenario.hpp"\n'
+        rc, out = run(tree)
+        self.assertEqual(rc, 1, out)
+        self.assertIn("reports/trend.cpp:1:", out)
+        self.assertIn("reports -> rig/core is not allowed", out)
+
+    def test_board_code_may_not_include_host_code(self):
+        tree = dict(CLEAN)
+        tree["dsp-bridge/wire/wire.c"] = '#include "wire.h"\n#include "drivers/link.hpp"\n'
+        rc, out = run(tree)
+        self.assertEqual(rc, 1, out)
+        self.assertIn("dsp-bridge/wire/wire.c:2:", out)
+        self.assertIn("dsp-bridge/wire -> drivers is not allowed", out)
+
+    def test_cycle_between_folders_named(self):
+        tree = dict(CLEAN)
+        tree["dsp-bridge/wire/wire.c"] = '#include "drivers/link.hpp"\n'
+        rc, out = run(tree)
+        self.assertEqual(rc, 1, out)
+        self.assertIn("cycle between modules: ", out)
+        self.assertIn("dsp-bridge/wire -> drivers (dsp-bridge/wire/wire.c:1)", out)
+        self.assertIn("drivers -> dsp-bridge/wire (drivers/link.hpp:1)", out)
+
+    def test_nothing_includes_tests(self):
+        tree = dict(CLEAN)
+        tree["rig/core/phase.cpp"] = '#include "tests/core/helper.hpp"\n'
+        rc, out = run(tree)
+        self.assertEqual(rc, 1, out)
+        self.assertIn("rig/core/phase.cpp:1:", out)
+        self.assertIn("nothing outside tests may include it", out)
+
+    def test_dotdot_and_unknown_headers_rejected(self):
+        tree = dict(CLEAN)
+        tree["rig/core/a.cpp"] = '#include "../db/view.hpp"\n#include "rig/core/nothere.hpp"\n'
+        rc, out = run(tree)
+        self.assertEqual(rc, 1, out)
+        self.assertIn('rig/core/a.cpp:1: #include "../db/view.hpp": a module names headers by module path', out)
+        self.assertIn('rig/core/a.cpp:2: #include "rig/core/nothere.hpp": no such header in the tree', out)
+
+    def test_doc_table_checked(self):
+        table = subprocess.run([sys.executable, SCRIPT, "--markdown"], capture_output=True, text=True, check=True).stdout
+        with tempfile.TemporaryDirectory() as d:
+            doc = os.path.join(d, "arch.md")
+            with open(doc, "w") as fh:
+                fh.write("# x\n\n" + table + "\nmore\n")
+            self.assertEqual(subprocess.run([sys.executable, SCRIPT, "--check-doc", doc], capture_output=True).returncode, 0)
+            with open(doc, "w") as fh:
+                fh.write("# x\n\n" + table.replace("`hostio`", "`rig/core`", 1))
+            p = subprocess.run([sys.executable, SCRIPT, "--check-doc", doc], capture_output=True, text=True)
+            self.assertEqual(p.returncode, 1)
+            self.assertIn("the layer table differs", p.stdout)
+
+
+if __name__ == "__main__":
+    unittest.main()
