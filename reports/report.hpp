@@ -11,15 +11,15 @@
 
 #include "reports/html.hpp"
 #include "rig/db/run_view.hpp"
+#include "rig/support/paper_figures.hpp"
 
 namespace rig::reports {
 
 // The paper's tables (Ma Xing et al. 2007), set beside the measured figures of the paper
 // reproduction (a scenario with `reproduces = "paper-table2"`).
-struct PaperTable2 {
-  static constexpr double kRawMean = 2.4899, kRawCovariance = 3.2716e-7, kRawVariance = 6.6358e-4;
-  static constexpr double kFilteredMean = 2.4899, kFilteredCovariance = 1.6352e-9, kFilteredVariance = 3.6743e-5;
-  static constexpr double kTable1RawVariance = 4.3452e-7;  // Table 1, the same original series
+// The figures themselves: rig/support/paper_figures.hpp.
+struct PaperTable2 : rig::paper::Table2 {
+  static constexpr double kTable1RawVariance = rig::paper::kTable1SeriesVariance;  // the same original series
 };
 
 std::string render_run_report(const rig::db::RunView& run, const ReportOptions& options = {});

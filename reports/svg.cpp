@@ -13,22 +13,6 @@
 
 namespace rig::reports {
 
-std::string xml_escape(std::string_view text) {
-  std::string out;
-  out.reserve(text.size());
-  for (char c : text) {
-    switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&#39;"; break;
-      default: out += c;
-    }
-  }
-  return out;
-}
-
 double nice_step(double range, int target) {
   if (!(range > 0.0) || !std::isfinite(range)) return 1.0;
   const double raw = range / std::max(1, target);

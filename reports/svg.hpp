@@ -17,10 +17,12 @@
 #include <string_view>
 #include <vector>
 
+#include "rig/support/text.hpp"
+
 namespace rig::reports {
 
-// Escapes &, <, >, " and ' for text and attribute values (HTML and SVG alike).
-std::string xml_escape(std::string_view text);
+// Text and attribute values (HTML and SVG alike): rig/support/text.hpp's, the one JUnit uses too.
+using rig::xml_escape;
 
 // Tick positions and their labels; every label of an axis has one format. When the values are
 // very small or large, the labels are the values divided by 10^exponent and the axis label says

@@ -117,8 +117,8 @@ DriftModel paper_model() {
   DriftModel m;
   m.p = 2;
   m.q = 1;
-  m.ar = {1.023, -0.042};
-  m.ma = {-0.997};
+  m.ar.assign(rig::paper::kAr.begin(), rig::paper::kAr.end());
+  m.ma.assign(rig::paper::kMa.begin(), rig::paper::kMa.end());
   m.sigma2 = kPaperSigma2;
   m.bias = kPaperBias;
   m.rate_hz = 100.0;

@@ -28,8 +28,8 @@ double largest_ar_root_modulus(const std::vector<double>& ar) {
 
 SynthSpec paper_synth_spec(double rate_hz) {
   SynthSpec s;
-  s.ar = {1.023, -0.042};
-  s.ma = {-0.997};
+  s.ar.assign(rig::paper::kAr.begin(), rig::paper::kAr.end());
+  s.ma.assign(rig::paper::kMa.begin(), rig::paper::kMa.end());
   s.sigma2 = kPaperSigma2;
   s.bias = kPaperBias;
   s.rate_hz = rate_hz;

@@ -16,6 +16,8 @@
 #include <optional>
 #include <vector>
 
+#include "rig/support/paper_figures.hpp"
+
 namespace rig::analysis {
 
 struct SynthSpec {
@@ -36,7 +38,7 @@ struct SynthSpec {
 // not consistent with these coefficients: for them the innovations carry 99 % of the variance).
 SynthSpec paper_synth_spec(double rate_hz = 100.0);
 inline constexpr double kPaperSigma2 = 4.3099e-7;
-inline constexpr double kPaperBias = 2.4899;
+inline constexpr double kPaperBias = rig::paper::kBias;
 
 // Burn-in length: the smallest multiple of 1024 that is >= log(1e-12) / log(rho), rho the largest
 // AR reciprocal-root modulus, and at least 1024 (1024 for a pure MA). Throws

@@ -26,6 +26,7 @@
 #include "rig/support/checked_number.hpp"
 #include "rig/support/errors.hpp"
 #include "rig/support/output_file.hpp"
+#include "rig/support/paper_figures.hpp"
 #include "rig/support/text.hpp"
 #include "rig/support/input_limits.hpp"
 
@@ -274,7 +275,8 @@ json model_json(const ModelRow& row) {
 // prediction errors. The paper's 38x cannot come from one-step errors of its own model, whose
 // gamma(0) / sigma2 (the ratio those errors give on any long record of it) is barely above 1.
 struct Table1 {
-  static constexpr double kPaperSeriesVariance = 4.3452e-7, kPaperResidualVariance = 1.1516e-8;
+  static constexpr double kPaperSeriesVariance = rig::paper::kTable1SeriesVariance,
+                          kPaperResidualVariance = rig::paper::kTable1ResidualVariance;
   double paper_ratio = kPaperSeriesVariance / kPaperResidualVariance;
   double paper_model_ratio = 0.0;  // gamma(0) / sigma2 of phi = (1.023, -0.042), theta = -0.997
   std::optional<std::string> model;  // ours: ARMA(2,1) when fitted, else the selected model
@@ -282,7 +284,8 @@ struct Table1 {
 };
 Table1 table1(double pre_variance, const std::vector<ArmaFit>& fits, std::optional<std::size_t> chosen) {
   Table1 t;
-  const std::vector<double> ar{1.023, -0.042}, ma{-0.997};
+  const std::vector<double> ar(rig::paper::kAr.begin(), rig::paper::kAr.end()),
+      ma(rig::paper::kMa.begin(), rig::paper::kMa.end());
   t.paper_model_ratio = arma_autocovariance(ar, ma, 1.0, 0)[0];
   const ArmaFit* f = nullptr;
   for (const auto& fit : fits)

@@ -20,6 +20,8 @@
 #include "rig/db/run_json.hpp"
 #include "rig/support/errors.hpp"
 #include "rig/support/output_file.hpp"
+#include "rig/support/paper_figures.hpp"
+#include "rig/support/text.hpp"
 
 namespace rig::core {
 namespace {
@@ -40,52 +42,8 @@ const char* status_word(RunOutcome::Status s) {
 
 std::string board_float_format(const drivers::BoardInfo& b) { return drivers::to_string(b.float_format); }
 
-// Length of the valid UTF-8 sequence at s[i] (1..4), 0 when it is not one.
-std::size_t utf8_sequence(const std::string& s, std::size_t i) {
-  const auto b = [&](std::size_t k) { return static_cast<unsigned char>(s[k]); };
-  const unsigned char c = b(i);
-  if (c < 0x80) return 1;
-  std::size_t n = c >= 0xC2 && c <= 0xDF ? 2 : c >= 0xE0 && c <= 0xEF ? 3 : c >= 0xF0 && c <= 0xF4 ? 4 : 0;
-  if (n == 0 || i + n > s.size()) return 0;
-  for (std::size_t k = 1; k < n; ++k)
-    if ((b(i + k) & 0xC0) != 0x80) return 0;
-  if (n == 3 && ((c == 0xE0 && b(i + 1) < 0xA0) || (c == 0xED && b(i + 1) > 0x9F))) return 0;  // overlong, surrogate
-  if (n == 4 && ((c == 0xF0 && b(i + 1) < 0x90) || (c == 0xF4 && b(i + 1) > 0x8F))) return 0;  // overlong, > U+10FFFF
-  return n;
-}
-
-// XML text or attribute: markup escaped, control characters XML 1.0 forbids become spaces, bytes
-// that are no UTF-8 become U+FFFD (the file must parse whatever a name or message holds).
-std::string xml_escape(const std::string& s, bool attribute = true) {
-  std::string r;
-  for (std::size_t i = 0; i < s.size();) {
-    const char c = s[i];
-    const std::size_t n = utf8_sequence(s, i);
-    if (n == 0) {
-      r += "\xEF\xBF\xBD";
-      ++i;
-      continue;
-    }
-    if (n > 1) {
-      r.append(s, i, n);
-      i += n;
-      continue;
-    }
-    switch (c) {
-      case '&': r += "&amp;"; break;
-      case '<': r += "&lt;"; break;
-      case '>': r += "&gt;"; break;
-      case '"': r += "&quot;"; break;
-      case '\'': r += "&apos;"; break;
-      case '\n': r += attribute ? "&#10;" : "\n"; break;  // a parser folds a raw newline in an attribute
-      default:
-        if (static_cast<unsigned char>(c) < 0x20 && c != '\t') r += ' ';
-        else r += c;
-    }
-    ++i;
-  }
-  return r;
-}
+// JUnit text and attributes (rig/support/text.hpp): in an attribute a newline is &#10;.
+std::string xml_escape(const std::string& s, bool attribute = true) { return rig::xml_escape(s, attribute); }
 
 // Two lines: the calibration segment, then the scored one.
 std::string segments_text(const nlohmann::json& s) {
@@ -282,12 +240,14 @@ std::string verdict_text(const RunOutcome& o) {
     t += fmt::format("  Table 2 on the quiet scored samples (mean in {}, covariance and variance in {})\n",
                      o.signal_unit, unit_for(UnitRule::signal_squared, o.signal_unit).text);
     t += "                 paper original  paper filtered  measured raw    measured filtered\n";
-    t += fmt::format("    mean         {:<15} {:<15} {:<15.6g} {:.6g}\n", "2.4899", "2.4899", tb.raw_mean, tb.filtered_mean);
-    t += fmt::format("    covariance   {:<15} {:<15} {:<15.4e} {:.4e}\n", "3.2716e-07", "1.6352e-09", tb.raw_covariance,
-                     tb.filtered_covariance);
-    t += fmt::format("    variance     {:<15} {:<15} {:<15.4e} {:.4e}\n", "6.6358e-04", "3.6743e-05", tb.raw_variance,
-                     tb.filtered_variance);
-    t += fmt::format("    var. ratio   {:<31} {:.4g}\n", "18.06",
+    using P = rig::paper::Table2;
+    t += fmt::format("    mean         {:<15.5g} {:<15.5g} {:<15.6g} {:.6g}\n", P::kRawMean, P::kFilteredMean, tb.raw_mean,
+                     tb.filtered_mean);
+    t += fmt::format("    covariance   {:<15.4e} {:<15.4e} {:<15.4e} {:.4e}\n", P::kRawCovariance, P::kFilteredCovariance,
+                     tb.raw_covariance, tb.filtered_covariance);
+    t += fmt::format("    variance     {:<15.4e} {:<15.4e} {:<15.4e} {:.4e}\n", P::kRawVariance, P::kFilteredVariance,
+                     tb.raw_variance, tb.filtered_variance);
+    t += fmt::format("    var. ratio   {:<31.4g} {:.4g}\n", P::kRawVariance / P::kFilteredVariance,
                      tb.filtered_variance > 0 ? tb.raw_variance / tb.filtered_variance : NAN);
     t += dynamics_text(o);
   }

@@ -35,6 +35,38 @@ std::string hex_byte(unsigned char c) { return fmt::format("\\x{:02X}", c); }
 
 }  // namespace
 
+std::string xml_escape(std::string_view text, bool newline_as_entity) {
+  std::string r;
+  r.reserve(text.size());
+  for (std::size_t i = 0; i < text.size();) {
+    const char c = text[i];
+    const std::size_t n = sequence_length(text, i);
+    if (n == 0) {
+      r += "\xEF\xBF\xBD";
+      ++i;
+      continue;
+    }
+    if (n > 1) {
+      r.append(text, i, n);
+      i += n;
+      continue;
+    }
+    switch (c) {
+      case '&': r += "&amp;"; break;
+      case '<': r += "&lt;"; break;
+      case '>': r += "&gt;"; break;
+      case '"': r += "&quot;"; break;
+      case '\'': r += "&#39;"; break;
+      case '\n': r += newline_as_entity ? "&#10;" : "\n"; break;
+      default:
+        if (static_cast<unsigned char>(c) < 0x20 && c != '\t') r += ' ';
+        else r += c;
+    }
+    ++i;
+  }
+  return r;
+}
+
 std::size_t first_invalid_utf8(std::string_view text) noexcept {
   for (std::size_t i = 0; i < text.size();) {
     const std::size_t n = sequence_length(text, i);

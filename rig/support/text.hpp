@@ -30,6 +30,12 @@ std::string escape_bytes(std::string_view text);
 inline constexpr std::size_t kExcerptChars = 24;
 std::string excerpt(std::string_view text, std::size_t max_chars = kExcerptChars);
 
+// XML (and HTML) text or attribute value: & < > " ' as entities (' as &#39;, which HTML 4 knows
+// too), control characters XML 1.0 forbids as spaces, every byte of an invalid UTF-8 sequence as
+// U+FFFD, so the document parses whatever a name or message holds. Where `newline_as_entity`, a
+// newline becomes &#10; (a parser folds a raw newline in an attribute to a space); tab is kept.
+std::string xml_escape(std::string_view text, bool newline_as_entity = false);
+
 }  // namespace rig
 
 namespace rig {
