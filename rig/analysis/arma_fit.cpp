@@ -20,6 +20,7 @@
 #include "rig/analysis/arma_detail.hpp"
 #include "rig/analysis/autocovariance.hpp"
 #include "rig/analysis/model_file.hpp"
+#include "rig/analysis/stats.hpp"
 
 namespace rig::analysis {
 namespace {
@@ -1063,13 +1064,9 @@ ArmaFit finish(Context& ctx, int p, int q, const Beta& beta, const Verdict& v, c
   const double npar = static_cast<double>(k + 1);
   fit.aic = -2.0 * fit.loglik + 2.0 * npar;
   fit.bic = -2.0 * fit.loglik + npar * std::log(static_cast<double>(n));
-  double mean = 0.0;
-  for (double r : fit.residuals) mean += r;
-  mean /= static_cast<double>(n);
-  double var = 0.0;
-  for (double r : fit.residuals) var += (r - mean) * (r - mean);
-  fit.residual_mean = mean;
-  fit.residual_variance = var / static_cast<double>(n);
+  // The residuals' mean and their variance about it over n (not n - 1).
+  fit.residual_mean = mean(fit.residuals);
+  fit.residual_variance = n > 1 ? variance(fit.residuals) * static_cast<double>(n - 1) / static_cast<double>(n) : 0.0;
 
   if (opt.compute_standard_errors) {
     fit.ar_se.assign(static_cast<std::size_t>(p), std::numeric_limits<double>::quiet_NaN());

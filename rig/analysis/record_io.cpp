@@ -15,6 +15,7 @@
 #include <fmt/format.h>
 #include <openssl/evp.h>
 
+#include "rig/analysis/stats.hpp"
 #include "rig/support/errors.hpp"
 #include "rig/support/input_limits.hpp"
 #include "rig/support/text.hpp"
@@ -114,15 +115,6 @@ bool is_time_name(std::string_view name) {
 
 bool all_digits(std::string_view s) {
   return !s.empty() && std::all_of(s.begin(), s.end(), [](char ch) { return ch >= '0' && ch <= '9'; });
-}
-
-double median(std::vector<double> v) {
-  const std::size_t mid = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(mid), v.end());
-  const double hi = v[mid];
-  if (v.size() % 2 == 1) return hi;
-  const double lo = *std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(mid));
-  return lo + (hi - lo) / 2.0;
 }
 
 void check_rate(const std::optional<double>& rate_hz, const std::string& source) {
@@ -301,13 +293,33 @@ struct Column {
 // size limit, and for raw formats within the sample limit (CSV rows are counted as they are read).
 void check_record_limits(const std::string& path, RecordFormat format) {
   const std::uint64_t bytes = rig::check_input_file(path, rig::kMaxRecordFileBytes, "record file");
-  const std::uint64_t width = format == RecordFormat::kF32 ? 4 : format == RecordFormat::kF64 ? 8 : 0;
+  const std::uint64_t width = raw_sample_bytes(format);
   if (width && bytes / width > rig::kMaxRecordSamples)
     throw InputError(path, fmt::format("{} samples: more than the limit of {} samples in a record", bytes / width,
                                        rig::kMaxRecordSamples));
 }
 
 }  // namespace
+
+RecordFormat resolve_record_format(const std::string& path, RecordFormat format) {
+  if (format != RecordFormat::kAuto) return format;
+  const std::string ext = lower(std::filesystem::path(path).extension().string());
+  return ext == ".f32" ? RecordFormat::kF32 : ext == ".f64" ? RecordFormat::kF64 : RecordFormat::kCsv;
+}
+
+std::size_t raw_sample_bytes(RecordFormat format) noexcept {
+  return format == RecordFormat::kF32 ? 4 : format == RecordFormat::kF64 ? 8 : 0;
+}
+
+const char* to_string(RecordFormat format) noexcept {
+  switch (format) {
+    case RecordFormat::kCsv: return "csv";
+    case RecordFormat::kF32: return "f32";
+    case RecordFormat::kF64: return "f64";
+    case RecordFormat::kAuto: break;
+  }
+  return "auto";
+}
 
 RecordFormat parse_record_format(const std::string& text, const std::string& source) {
   const std::string t = lower(text);
@@ -583,11 +595,7 @@ Record parse_csv_record(std::string_view text, const std::string& source, const 
 }
 
 Record read_record(const std::string& path, const ReadOptions& options) {
-  RecordFormat format = options.format;
-  if (format == RecordFormat::kAuto) {
-    const std::string ext = lower(std::filesystem::path(path).extension().string());
-    format = ext == ".f32" ? RecordFormat::kF32 : ext == ".f64" ? RecordFormat::kF64 : RecordFormat::kCsv;
-  }
+  const RecordFormat format = resolve_record_format(path, options.format);
   check_record_limits(path, format);
   const std::string bytes = read_file_bytes(path);
   if (bytes.empty()) throw InputError(path, "empty file");
@@ -597,8 +605,8 @@ Record read_record(const std::string& path, const ReadOptions& options) {
   } else {
     check_rate(options.rate_hz, path);
     if (options.column) throw InputError(path, std::nullopt, "column", "a raw f32/f64 record has one column");
-    const std::size_t size = format == RecordFormat::kF32 ? 4 : 8;
-    const char* name = format == RecordFormat::kF32 ? "f32" : "f64";
+    const std::size_t size = raw_sample_bytes(format);
+    const char* name = to_string(format);
     if (bytes.size() % size != 0)
       throw InputError(path, fmt::format("size {} bytes is not a multiple of {} ({} samples)", bytes.size(), size, name));
     const std::size_t n = bytes.size() / size;

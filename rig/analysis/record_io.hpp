@@ -61,6 +61,13 @@ std::string sha256_file(const std::string& path);
 
 // Parses "csv", "f32", "f64", "auto"; throws InputError naming `source` otherwise.
 RecordFormat parse_record_format(const std::string& text, const std::string& source = "--format");
+// What kAuto means for `path`: the extension .f32 or .f64 (either case) a raw record, anything
+// else CSV; other formats as given. read_record, `rig allan` and a scenario's replay source use it.
+RecordFormat resolve_record_format(const std::string& path, RecordFormat format);
+// Bytes per sample of a raw record (4 for f32, 8 for f64); 0 for CSV and kAuto.
+std::size_t raw_sample_bytes(RecordFormat format) noexcept;
+// "csv", "f32", "f64", "auto".
+const char* to_string(RecordFormat format) noexcept;
 
 // Writes values as raw little-endian float32 or float64 (throws InputError when unwritable).
 void write_raw_record(const std::string& path, const std::vector<double>& values, RecordFormat format);

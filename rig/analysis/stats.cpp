@@ -28,16 +28,6 @@ double two_sided_t_p(double t, double dof) {
   return std::min(1.0, 2.0 * boost::math::cdf(boost::math::complement(dist, std::fabs(t))));
 }
 
-double median_of(std::span<const double> x) {
-  std::vector<double> v(x.begin(), x.end());
-  const std::size_t mid = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(mid), v.end());
-  const double hi = v[mid];
-  if (v.size() % 2 == 1) return hi;
-  const double lo = *std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(mid));
-  return lo + (hi - lo) / 2.0;
-}
-
 double binom(std::size_t n, std::size_t k) {
   if (k > n) return 0.0;
   return boost::math::binomial_coefficient<double>(static_cast<unsigned>(n), static_cast<unsigned>(k));
@@ -54,6 +44,17 @@ double mean(std::span<const double> x) noexcept {
   double dev = 0.0;
   for (double v : x) dev += v - m0;
   return m0 + dev / static_cast<double>(x.size());
+}
+
+double median(std::span<const double> x) {
+  if (x.empty()) return std::numeric_limits<double>::quiet_NaN();
+  std::vector<double> v(x.begin(), x.end());
+  const std::size_t mid = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(mid), v.end());
+  const double hi = v[mid];
+  if (v.size() % 2 == 1) return hi;
+  const double lo = *std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(mid));
+  return lo + (hi - lo) / 2.0;
 }
 
 double variance(std::span<const double> x) noexcept {
@@ -164,7 +165,7 @@ RunsTest runs_test(std::span<const double> sequence, double alpha, std::string n
   t.sequence = std::move(name);
   t.alpha = alpha;
   if (sequence.empty()) throw std::invalid_argument("runs test of an empty sequence");
-  t.median = median_of(sequence);
+  t.median = median(sequence);
   int previous = 0;
   for (double v : sequence) {
     if (v == t.median) {

@@ -14,6 +14,8 @@ namespace rig::analysis {
 // Sample mean and unbiased (n-1) variance; NaN for empty (mean) or n < 2 (variance).
 double mean(std::span<const double> x) noexcept;
 double variance(std::span<const double> x) noexcept;
+// The middle value; for an even count, the midpoint of the two middle values. NaN when empty.
+double median(std::span<const double> x);
 
 // Zero-mean test: H0 E[x] = 0, two-sided, Student t with n-1 degrees of freedom.
 // `t_statistic`/`p_value`/`pass` are the paper's plain test (independent samples assumed).

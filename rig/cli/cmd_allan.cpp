@@ -169,13 +169,7 @@ int run(const Opts& o) {
   if (o.column) rig::check_column_text(*o.column, {"--column", {}, ""});
   if (!(o.confidence > 0.0 && o.confidence < 1.0))
     throw rig::InputError("--confidence", std::nullopt, fmt::format("{}", o.confidence), "must be in (0, 1)");
-  ra::RecordFormat format = ra::parse_record_format(o.format);
-  if (format == ra::RecordFormat::kAuto) {
-    const std::string ext = std::filesystem::path(o.file).extension().string();
-    format = ext == ".f32" || ext == ".F32" ? ra::RecordFormat::kF32
-           : ext == ".f64" || ext == ".F64" ? ra::RecordFormat::kF64
-                                            : ra::RecordFormat::kCsv;
-  }
+  const ra::RecordFormat format = ra::resolve_record_format(o.file, ra::parse_record_format(o.format));
   ra::AllanCurve curve;
   std::string source = o.file, column;
   std::size_t n = 0;
@@ -200,8 +194,8 @@ int run(const Opts& o) {
     column = rec.column;
     compute(std::span<const double>(rec.values), rec.rate_hz);
   } else {
-    const char* name = format == ra::RecordFormat::kF32 ? "f32" : "f64";
-    const std::size_t size = format == ra::RecordFormat::kF32 ? 4 : 8;
+    const char* name = ra::to_string(format);
+    const std::size_t size = ra::raw_sample_bytes(format);
     if (o.column) throw rig::InputError(o.file, std::nullopt, "column", "a raw f32/f64 record has one column");
     if (!o.rate_hz) throw rig::InputError(o.file, fmt::format("no sample rate: a raw {} record needs the rate; add --rate HZ", name));
     if (!(*o.rate_hz > 0.0) || !std::isfinite(*o.rate_hz))

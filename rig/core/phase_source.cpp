@@ -138,7 +138,7 @@ SourceRecord source_phase(const Scenario& sc) {
     src.truth = std::move(truth);
   } else {
     an::ReadOptions ro;
-    ro.format = s.format == "f32" ? an::RecordFormat::kF32 : s.format == "f64" ? an::RecordFormat::kF64 : an::RecordFormat::kCsv;
+    ro.format = an::parse_record_format(s.format, "source.format");  // csv, f32 or f64: checked when loaded
     if (!s.column.empty()) ro.column = s.column;
     if (s.rate_hz > 0) ro.rate_hz = s.rate_hz;
     ro.min_samples = s.offset + 1000;

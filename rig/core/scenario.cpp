@@ -15,6 +15,7 @@
 #include <toml++/toml.h>
 
 #include "rig/analysis/detrend.hpp"
+#include "rig/analysis/record_io.hpp"
 #include "rig/db/results_db.hpp"
 #include "rig/support/checked_number.hpp"
 #include "rig/support/errors.hpp"
@@ -214,10 +215,10 @@ void check_input_path(TableReader& r, const std::string& key, const std::string&
 // count against offset + samples (a CSV's rows are counted when it is read).
 void check_replay_file(TableReader& r, const SourceSpec& s) {
   check_input_path(r, "file", s.file.string(), rig::kMaxRecordFileBytes, "record file");
-  if (s.format == "csv") return;
+  const std::size_t width = rig::analysis::raw_sample_bytes(rig::analysis::parse_record_format(s.format, "source.format"));
+  if (width == 0) return;  // CSV
   std::error_code ec;
   const auto bytes = fs::file_size(s.file, ec);
-  const std::size_t width = s.format == "f32" ? 4 : 8;
   if (ec) return;
   const std::size_t n = static_cast<std::size_t>(bytes / width);
   if (s.offset >= n)

@@ -6,6 +6,8 @@
 
 #include <boost/math/distributions/students_t.hpp>
 
+#include "rig/analysis/stats.hpp"
+
 namespace rig::core {
 namespace {
 
@@ -36,17 +38,12 @@ std::span<const double> batch(std::span<const double> x, std::size_t i, std::siz
 
 double mean_of(std::span<const double> x) {
   if (x.empty()) throw std::invalid_argument("mean of an empty series");
-  long double s = 0;
-  for (double v : x) s += v;
-  return static_cast<double>(s / static_cast<long double>(x.size()));
+  return rig::analysis::mean(x);
 }
 
 double variance_of(std::span<const double> x) {
   if (x.size() < 2) throw std::invalid_argument("variance needs at least 2 samples");
-  const double m = mean_of(x);
-  long double s = 0;
-  for (double v : x) s += (v - m) * (v - m);
-  return static_cast<double>(s / static_cast<long double>(x.size() - 1));
+  return rig::analysis::variance(x);
 }
 
 double lag1_autocovariance(std::span<const double> x) {

@@ -23,7 +23,8 @@ struct Interval {
 inline constexpr std::size_t kBatches = 20;
 inline constexpr double kConfidence = 0.95;
 
-// Sample variance (1/(n-1)) and mean, pairwise-free two-pass computation.
+// Sample mean and variance (1/(n-1)): rig/analysis/stats.hpp's mean() and variance(), which
+// answer NaN where these throw (an empty series; fewer than 2 samples).
 double mean_of(std::span<const double> x);
 double variance_of(std::span<const double> x);
 // Lag-1 autocovariance (1/n), the paper's Table 2 "covariance" (our reading, docs/metrics.md).

@@ -66,12 +66,14 @@ function(rig_fuzz_object source out_var)
 endfunction()
 
 set(support_sources rig/support/input_limits.cpp rig/support/output_file.cpp rig/support/text.cpp tests/fuzz/toml_impl.cpp)
-set(target_sources_fuzz_csv_record tests/fuzz/fuzz_csv_record.cpp rig/analysis/record_io.cpp)
-set(target_sources_fuzz_model_file tests/fuzz/fuzz_model_file.cpp rig/analysis/model_file.cpp rig/analysis/record_io.cpp
+# record_io uses stats (median) and so autocovariance (FFTW); results_db the C3x decoder.
+set(record_sources rig/analysis/record_io.cpp rig/analysis/stats.cpp rig/analysis/autocovariance.cpp)
+set(target_sources_fuzz_csv_record tests/fuzz/fuzz_csv_record.cpp ${record_sources})
+set(target_sources_fuzz_model_file tests/fuzz/fuzz_model_file.cpp rig/analysis/model_file.cpp ${record_sources}
     rig/analysis/synth.cpp rig/analysis/rng.cpp)
 set(target_sources_fuzz_scenario tests/fuzz/fuzz_scenario.cpp rig/core/scenario.cpp rig/core/metric_registry.cpp
     drivers/board_types.cpp dsp-bridge/wire/wire_names.c rig/analysis/arma.cpp rig/analysis/arma_init.cpp
-    rig/db/results_db.cpp)
+    rig/db/results_db.cpp dsp-bridge/c3x/c3x_float.c ${record_sources})
 
 foreach(target fuzz_csv_record fuzz_model_file fuzz_scenario)
   set(objs)
@@ -81,7 +83,7 @@ foreach(target fuzz_csv_record fuzz_model_file fuzz_scenario)
   endforeach()
   set(bin ${CMAKE_BINARY_DIR}/bin/${target})
   add_custom_command(OUTPUT ${bin}
-    COMMAND ${RIG_CLANGXX} -fsanitize=fuzzer,address,undefined ${objs} -lfmt -lcrypto -lsqlite3 -lz -o ${bin}
+    COMMAND ${RIG_CLANGXX} -fsanitize=fuzzer,address,undefined ${objs} -lfmt -lcrypto -lsqlite3 -lz -lfftw3 -o ${bin}
     DEPENDS ${objs} COMMENT "clang++ libFuzzer: ${target}" VERBATIM)
   add_custom_target(${target} ALL DEPENDS ${bin})
 
