@@ -24,10 +24,7 @@ extern "C" void on_signal(int) { g_stop = true; }
 
 struct Opts {
   std::string from, to;
-  double corrupt = 0, drop_bytes = 0, drop_frames = 0, dup = 0;
-  int delay_ms = 0;
-  long long stall_at_frame = -1;
-  int stall_ms = 0;
+  drivers::DirectionFaults line;  // both directions, as a scenario's [link.faults]
   unsigned long long seed = 1;
   unsigned baud = 115200;
   bool json = false;
@@ -56,20 +53,13 @@ void check_p(const char* name, double p) {
 }
 
 int run(const Opts& o) {
-  check_p("--corrupt", o.corrupt);
-  check_p("--drop-bytes", o.drop_bytes);
-  check_p("--drop-frames", o.drop_frames);
-  check_p("--dup", o.dup);
-  if ((o.stall_at_frame >= 0) != (o.stall_ms > 0))
+  const drivers::DirectionFaults& f = o.line;
+  check_p("--corrupt", f.corrupt_byte_p);
+  check_p("--drop-bytes", f.drop_byte_p);
+  check_p("--drop-frames", f.drop_frame_p);
+  check_p("--dup", f.dup_frame_p);
+  if ((f.stall_at_frame >= 0) != (f.stall_ms > 0))
     throw rig::InputError("--stall-at-frame", "--stall-at-frame and --stall-ms go together");
-  drivers::DirectionFaults f;
-  f.corrupt_byte_p = o.corrupt;
-  f.drop_byte_p = o.drop_bytes;
-  f.drop_frame_p = o.drop_frames;
-  f.dup_frame_p = o.dup;
-  f.delay_ms = o.delay_ms;
-  f.stall_at_frame = o.stall_at_frame;
-  f.stall_ms = o.stall_ms;
 
   struct sigaction sa {};
   sa.sa_handler = on_signal;
@@ -108,14 +98,14 @@ const bool registered = rig::cli::register_command(
        auto o = std::make_shared<Opts>();
        sub.add_option("--from", o->from, "host side: a port, or 'pty' to create one (its path is printed)")->required();
        sub.add_option("--to", o->to, "board side: a port (" + drivers::port_forms_list() + ")")->required();
-       sub.add_option("--corrupt", o->corrupt, "probability that a byte is corrupted");
-       sub.add_option("--drop-bytes", o->drop_bytes, "probability that a byte is dropped");
-       sub.add_option("--drop-frames", o->drop_frames, "probability that a frame (through its 0x00) is dropped");
-       sub.add_option("--dup", o->dup, "probability that a frame is duplicated");
-       sub.add_option("--delay-ms", o->delay_ms, "delay added to every chunk, ms")->check(rig::cli::integer_in<int>(0));
-       sub.add_option("--stall-at-frame", o->stall_at_frame, "frame number (each direction) at which the line goes dead")
+       sub.add_option("--corrupt", o->line.corrupt_byte_p, "probability that a byte is corrupted");
+       sub.add_option("--drop-bytes", o->line.drop_byte_p, "probability that a byte is dropped");
+       sub.add_option("--drop-frames", o->line.drop_frame_p, "probability that a frame (through its 0x00) is dropped");
+       sub.add_option("--dup", o->line.dup_frame_p, "probability that a frame is duplicated");
+       sub.add_option("--delay-ms", o->line.delay_ms, "delay added to every chunk, ms")->check(rig::cli::integer_in<int>(0));
+       sub.add_option("--stall-at-frame", o->line.stall_at_frame, "frame number (each direction) at which the line goes dead")
            ->check(rig::cli::integer_in<long long>(-1));
-       sub.add_option("--stall-ms", o->stall_ms, "how long the line stays dead, ms")->check(rig::cli::integer_in<int>(0));
+       sub.add_option("--stall-ms", o->line.stall_ms, "how long the line stays dead, ms")->check(rig::cli::integer_in<int>(0));
        sub.add_option("--seed", o->seed, "fault RNG seed (runs are reproducible)")->check(rig::cli::integer_in<unsigned long long>());
        sub.add_option("--baud", o->baud, "baud rate for serial/tty ports (default 115200)")->check(rig::cli::integer_in<unsigned>(50, 12000000));
        sub.add_flag("--json", o->json, "print the counters as JSON on stdout at exit");

@@ -37,11 +37,11 @@ drivers::SessionOptions session_options(const Scenario& sc, const std::string& p
   // at 1 % corrupted bytes a STATUS round trip fails a third of the time, and 6 tries all fail
   // once in 15 runs.
   if (sc.link.faults) so.request_tries = 40;
-  if (sc.link.faults && sc.link.faults->stall_ms > 0) {
+  if (sc.link.faults && sc.link.faults->line.stall_ms > 0) {
     // A stall must outlast neither the link timeout nor the retransmission budget: with the
     // adaptive timeout near its floor, a batch is resent every min_frame_timeout_ms.
-    so.link_timeout_ms = std::max(so.link_timeout_ms, 2 * sc.link.faults->stall_ms + sc.link.timeout_ms);
-    so.max_transmissions = std::max(so.max_transmissions, 200 + 2 * sc.link.faults->stall_ms / so.min_frame_timeout_ms);
+    so.link_timeout_ms = std::max(so.link_timeout_ms, 2 * sc.link.faults->line.stall_ms + sc.link.timeout_ms);
+    so.max_transmissions = std::max(so.max_transmissions, 200 + 2 * sc.link.faults->line.stall_ms / so.min_frame_timeout_ms);
   }
   // Paced ([link] paced): the gyro's own rate; the stream then takes samples / rate at least, and a
   // board that overruns (a `slow` one under --realtime) longer still.
@@ -98,15 +98,7 @@ BoardLink connect_phase(const Scenario& sc, const Plan& plan, const ConnectOptio
   link.transport = std::move(opened.value());
   if (sc.link.faults) {
     const FaultSpec& f = *sc.link.faults;
-    drivers::DirectionFaults d;
-    d.corrupt_byte_p = f.corrupt;
-    d.drop_byte_p = f.drop_bytes;
-    d.drop_frame_p = f.drop_frames;
-    d.dup_frame_p = f.duplicate;
-    d.delay_ms = f.delay_ms;
-    d.stall_at_frame = f.stall_at_frame;
-    d.stall_ms = f.stall_ms;
-    auto fi = std::make_unique<drivers::FaultInjector>(std::move(link.transport), drivers::FaultPlan::both(d), f.seed);
+    auto fi = std::make_unique<drivers::FaultInjector>(std::move(link.transport), drivers::FaultPlan::both(f.line), f.seed);
     link.faults = fi.get();
     link.transport = std::move(fi);
   }

@@ -438,14 +438,15 @@ FilterSpec read_filter(TableReader& r, const fs::path& file, const fs::path& sha
 
 FaultSpec read_faults(TableReader& r) {
   FaultSpec f;
-  f.corrupt = r.probability("corrupt");
-  f.drop_bytes = r.probability("drop_bytes");
-  f.drop_frames = r.probability("drop_frames");
-  f.duplicate = r.probability("duplicate");
-  f.delay_ms = r.integer_in<int>("delay_ms", 0, 0, kMaxLinkMs);
-  f.stall_at_frame = r.integer_in<long>("stall_at_frame", -1, -1, std::numeric_limits<std::int32_t>::max());
-  f.stall_ms = r.integer_in<int>("stall_ms", 0, 0, kMaxLinkMs);
-  if (f.stall_at_frame >= 0 && f.stall_ms <= 0) r.fail(nullptr, "stall_ms", "stall_at_frame needs stall_ms > 0");
+  drivers::DirectionFaults& d = f.line;
+  d.corrupt_byte_p = r.probability("corrupt");
+  d.drop_byte_p = r.probability("drop_bytes");
+  d.drop_frame_p = r.probability("drop_frames");
+  d.dup_frame_p = r.probability("duplicate");
+  d.delay_ms = r.integer_in<int>("delay_ms", 0, 0, kMaxLinkMs);
+  d.stall_at_frame = r.integer_in<long>("stall_at_frame", -1, -1, std::numeric_limits<std::int32_t>::max());
+  d.stall_ms = r.integer_in<int>("stall_ms", 0, 0, kMaxLinkMs);
+  if (d.stall_at_frame >= 0 && d.stall_ms <= 0) r.fail(nullptr, "stall_ms", "stall_at_frame needs stall_ms > 0");
   auto seed = r.integer("seed");
   if (seed && *seed < 0) r.fail(r.find("seed"), "seed", "must be >= 0");
   f.seed = seed ? static_cast<std::uint64_t>(*seed) : 1;

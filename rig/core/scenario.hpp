@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "drivers/board_types.hpp"
+#include "drivers/fault_injector.hpp"
 #include "rig/analysis/dynamics.hpp"
 #include "rig/analysis/arma.hpp"
 #include "rig/core/metric_registry.hpp"
@@ -96,14 +97,11 @@ struct FilterSpec {
   double p0 = 1.0;                    // P(0) = p0 * I
 };
 
+// [link.faults]: the drivers' FaultInjector settings, the same in both directions (`rig linkfault`
+// fills the same struct from its flags): corrupt -> corrupt_byte_p, drop_bytes -> drop_byte_p,
+// drop_frames -> drop_frame_p, duplicate -> dup_frame_p, delay_ms, stall_at_frame, stall_ms.
 struct FaultSpec {
-  double corrupt = 0.0;               // probability per byte
-  double drop_bytes = 0.0;            // probability per byte
-  double drop_frames = 0.0;           // probability per frame
-  double duplicate = 0.0;             // probability per frame
-  int delay_ms = 0;
-  long stall_at_frame = -1;           // -1 = no stall
-  int stall_ms = 0;
+  drivers::DirectionFaults line;
   std::uint64_t seed = 1;
 };
 

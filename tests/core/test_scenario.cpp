@@ -115,7 +115,7 @@ TEST(Scenario, LinkFaultsSharesPapersSourceAndFilter) {
   EXPECT_EQ(a.dynamics->plan.step_rate, b.dynamics->plan.step_rate);
   EXPECT_EQ(a.dynamics->plan.sine_hz, b.dynamics->plan.sine_hz);
   ASSERT_TRUE(b.link.faults.has_value());
-  EXPECT_DOUBLE_EQ(b.link.faults->corrupt, 0.01);
+  EXPECT_DOUBLE_EQ(b.link.faults->line.corrupt_byte_p, 0.01);
 }
 
 TEST(Scenario, ValidMinimalParses) {
