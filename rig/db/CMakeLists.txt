@@ -5,7 +5,7 @@ find_package(ZLIB REQUIRED)
 file(GLOB RIG_DB_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(rig_db STATIC ${RIG_DB_SOURCES})
 add_library(rig::db ALIAS rig_db)
-target_include_directories(rig_db PUBLIC ${CMAKE_SOURCE_DIR})
+rig_module_headers(rig_db rig/db)
 target_link_libraries(rig_db
   PUBLIC rig::support nlohmann_json::nlohmann_json SQLite::SQLite3
-  PRIVATE rig_warnings fmt::fmt ZLIB::ZLIB tomlplusplus::tomlplusplus)
+  PRIVATE dsp_c3x rig_warnings fmt::fmt ZLIB::ZLIB tomlplusplus::tomlplusplus)

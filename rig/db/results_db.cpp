@@ -24,6 +24,7 @@
 #include "rig/support/errors.hpp"
 #include "rig/support/sha256.hpp"
 #include "rig/support/text.hpp"
+#include "c3x_float.h"
 
 namespace rig::db {
 namespace {
@@ -678,13 +679,8 @@ std::string to_string(StreamEncoding e) {
   return "?";
 }
 
-double c3x_word_to_double(std::uint32_t word) noexcept {
-  const int exponent = static_cast<int>(static_cast<std::int8_t>(static_cast<std::uint8_t>((word >> 24) & 0xFF)));
-  if (exponent == -128) return 0.0;
-  const double fraction = static_cast<double>(word & 0x7FFFFFu) / 8388608.0;  // f / 2^23
-  const double mantissa = (word >> 23) & 1u ? -2.0 + fraction : 1.0 + fraction;
-  return std::ldexp(mantissa, exponent);
-}
+// The board's own decoder (dsp-bridge/c3x), exact: every C3x single is a double.
+double c3x_word_to_double(std::uint32_t word) noexcept { return c3x_to_double(word); }
 
 std::string format_limits(const std::string& comparison, std::optional<double> lower, std::optional<double> upper) {
   auto num = [](std::optional<double> v) { return v ? fmt::format("{:g}", *v) : std::string("?"); };
