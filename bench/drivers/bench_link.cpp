@@ -14,6 +14,7 @@
 
 #include "drivers/emulator_transport.hpp"
 #include "drivers/link_session.hpp"
+#include "../../tests/common/paper_config.hpp"
 
 extern "C" {
 #include "c3x_float.h"
@@ -25,21 +26,8 @@ constexpr double kBaud = 115200;
 constexpr double kLineBytesPerS = kBaud / 10;           // 8N1: 10 bits per byte
 constexpr double kSampleCapacity = kLineBytesPerS / 4;  // 2880 samples/s
 
-drivers::FilterConfig config() {
-  drivers::FilterConfig c{};
-  c.form = drivers::FilterForm::paper;
-  c.p = 2;
-  c.q = 1;
-  c.phi_word[0] = c3x_from_double(1.023);
-  c.phi_word[1] = c3x_from_double(-0.042);
-  c.theta_word[0] = c3x_from_double(-0.997);
-  c.q_word = c3x_from_double(1e-7);
-  c.r_word = c3x_from_double(1e-6);
-  c.p0_word = c3x_from_double(1.0);
-  c.bias_word = c3x_from_double(2.4899);
-  c.dt_word = c3x_from_double(0.01);
-  return c;
-}
+// The paper's filter, R/Q = 10 (the tests' fixture).
+drivers::FilterConfig config() { return drivers::filter_config(test_common::paper_configure(1e-7)); }
 
 void BM_LinkAt115200(benchmark::State& state) {
   const auto batch = static_cast<unsigned>(state.range(0));

@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include "drivers/link_session.hpp"
+#include "../common/paper_config.hpp"
 
 extern "C" {
 #include "c3x_float.h"
@@ -20,23 +21,7 @@ extern "C" {
 namespace drivers_test {
 
 // The paper's filter (phi = 1.023, -0.042; theta = -0.997) with R/Q = 10.
-inline drivers::FilterConfig paper_config() {
-  drivers::FilterConfig c{};
-  c.form = drivers::FilterForm::paper;
-  c.p = 2;
-  c.q = 1;
-  c.phi_word[0] = c3x_from_double(1.023);
-  c.phi_word[1] = c3x_from_double(-0.042);
-  c.theta_word[0] = c3x_from_double(-0.997);
-  c.q_word = c3x_from_double(1e-7);
-  c.r_word = c3x_from_double(1e-6);
-  c.p0_word = c3x_from_double(1.0);
-  c.bias_word = c3x_from_double(2.4899);
-  c.trend1_word = c3x_from_double(0.0);
-  c.trend2_word = c3x_from_double(0.0);
-  c.dt_word = c3x_from_double(0.01);
-  return c;
-}
+inline drivers::FilterConfig paper_config() { return drivers::filter_config(test_common::paper_configure(1e-7)); }
 
 // Gyro-like samples (bias + white noise) as C3x words; reproducible from the seed.
 inline std::vector<std::uint32_t> drift_words(std::size_t n, std::uint64_t seed) {

@@ -15,6 +15,7 @@ extern "C" {
 #include "wire.h"
 }
 #include "wire_frames.hpp"
+#include "../common/paper_config.hpp"
 
 namespace emu_test {
 
@@ -28,27 +29,8 @@ inline wire_frame empty_request(unsigned type, unsigned seq) {
   return f;
 }
 
-inline wire_configure paper_config() {
-  wire_configure c{};
-  c.form = WIRE_FORM_PAPER;
-  c.p = 2;
-  c.q = 1;
-  const dsp_u32 zero = c3x_from_double(0.0);
-  for (auto& w : c.phi_word) w = zero;
-  for (auto& w : c.theta_word) w = zero;
-  for (auto& w : c.gain_word) w = zero;
-  c.phi_word[0] = c3x_from_double(1.023);  // the paper's ARMA(2,1) model
-  c.phi_word[1] = c3x_from_double(-0.042);
-  c.theta_word[0] = c3x_from_double(-0.997);
-  c.q_word = c3x_from_double(1.0e-8);
-  c.r_word = c3x_from_double(1.0e-6);
-  c.p0_word = c3x_from_double(1.0);
-  c.bias_word = c3x_from_double(2.4899);
-  c.trend1_word = zero;
-  c.trend2_word = zero;
-  c.dt_word = c3x_from_double(0.01);
-  return c;
-}
+// The paper's filter with R/Q = 100.
+inline wire_configure paper_config() { return test_common::paper_configure(1.0e-8); }
 
 // The filter core's configuration of a CONFIGURE: the firmware's own copy (generated from wire.h's
 // field table).
