@@ -4,7 +4,6 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
-#include <regex>
 #include <stdexcept>
 #include <string>
 
@@ -62,12 +61,7 @@ const bool registered = rig::cli::register_command(
            throw rig::InputError("--scenario/--since", "only with --trend");
          std::int64_t run_id = 0;
          const bool latest = o->run == "latest";
-         if (!o->trend && !latest) {
-           static const std::regex kId("[0-9]{1,18}");
-           if (!std::regex_match(o->run, kId))
-             throw rig::InputError("RUN", std::nullopt, o->run, "not a run id (a positive integer, or \"latest\")");
-           run_id = std::stoll(o->run);
-         }
+         if (!o->trend && !latest) run_id = rig::cli::parse_run_id(o->run, "a positive integer, or \"latest\"");
          rig::db::RunFilter filter;
          if (!o->scenario.empty()) filter.scenario = o->scenario;
          if (!o->since.empty()) filter.since = rig::cli::parse_since(o->since);

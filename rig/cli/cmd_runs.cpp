@@ -1,5 +1,4 @@
 // `rig runs`: list recorded runs from the results database (never creates it).
-#include <regex>
 #include <cstdio>
 #include <memory>
 #include <string>

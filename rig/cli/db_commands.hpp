@@ -46,9 +46,10 @@ inline std::string parse_since(const std::string& text, const std::string& flag 
   return bound;
 }
 
-inline std::int64_t parse_run_id(const std::string& text) {
+// `accepted` names what the command takes in the error ("a positive integer, or \"latest\"").
+inline std::int64_t parse_run_id(const std::string& text, const std::string& accepted = "a positive integer") {
   static const std::regex kId("[0-9]{1,18}");
-  if (!std::regex_match(text, kId)) throw rig::InputError("RUN", std::nullopt, text, "not a run id (a positive integer)");
+  if (!std::regex_match(text, kId)) throw rig::InputError("RUN", std::nullopt, text, "not a run id (" + accepted + ")");
   return std::stoll(text);
 }
 
