@@ -22,33 +22,15 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "../common/cli_support.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
 
-struct Cmd {
-  int code = -1;
-  std::string out;
-};
-
-Cmd run(const std::string& cmd) {
-  Cmd r;
-  FILE* p = ::popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
-  const int st = ::pclose(p);
-  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
+using rig::test::Cmd;
+using rig::test::run;
+using rig::test::slurp;
 
 const fs::path kSet = fs::path(RIG_SOURCE_DIR) / "scenarios/acceptance";
 

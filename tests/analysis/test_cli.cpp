@@ -15,6 +15,8 @@
 
 #include "rig/analysis/record_io.hpp"
 
+#include "../common/cli_support.hpp"
+
 namespace fs = std::filesystem;
 using nlohmann::json;
 
@@ -26,22 +28,10 @@ struct Result {
 // Runs `rig ARGS` with stdout captured (stderr to ERR_FILE when given, else discarded).
 Result run_rig(const std::string& args, const std::string& err_file = "/dev/null") {
   const std::string cmd = std::string(RIG_CLI_PATH) + " " + args + " 2>" + err_file;
-  Result r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf{};
-  std::size_t n = 0;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int status = pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
+  const auto c = rig::test::run(cmd);
+  return {c.code, c.out};
 }
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using rig::test::slurp;
 
 class Cli : public ::testing::Test {
  protected:

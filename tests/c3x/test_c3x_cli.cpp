@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <string>
 
+#include "../common/cli_support.hpp"
+
 #ifndef RIG_BINARY
 #error "RIG_BINARY (path of the rig executable) must be defined by the build"
 #endif
@@ -19,15 +21,8 @@ struct Result {
 
 Result run(const std::string& args, bool merge_stderr = false) {
   const std::string cmd = std::string("'") + RIG_BINARY + "' " + args + (merge_stderr ? " 2>&1" : " 2>/dev/null");
-  Result r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
-  const int status = pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
+  const auto c = rig::test::run(cmd);
+  return {c.code, c.out};
 }
 
 }  // namespace

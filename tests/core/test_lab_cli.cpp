@@ -24,7 +24,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
-#include "cli_support.hpp"
+#include "../common/cli_support.hpp"
 #include "drivers/port_lock.hpp"
 #include "rig/db/results_db.hpp"
 

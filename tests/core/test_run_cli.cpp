@@ -20,7 +20,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
-#include "cli_support.hpp"
+#include "../common/cli_support.hpp"
 #include "rig/db/results_db.hpp"
 
 namespace fs = std::filesystem;

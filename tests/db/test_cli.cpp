@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "rig/db/results_db.hpp"
+#include "../common/cli_support.hpp"
 #include "temp_db.hpp"
 
 using namespace rig::db;
@@ -22,16 +23,8 @@ struct Result {
 };
 
 Result run_rig(const std::string& args, bool merge_stderr = false) {
-  const std::string cmd = std::string(RIG_EXE) + " " + args + (merge_stderr ? " 2>&1" : " 2>/dev/null");
-  Result r;
-  FILE* p = ::popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf{};
-  std::size_t n;
-  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int status = ::pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
+  const auto c = rig::test::run(std::string(RIG_EXE) + " " + args + (merge_stderr ? " 2>&1" : " 2>/dev/null"));
+  return {c.code, c.out};
 }
 
 // A database with three runs: a passed one with streams, a running one, and a failed one whose
@@ -70,12 +63,7 @@ std::int64_t populate(const std::string& path) {
   return id;
 }
 
-std::string slurp(const std::string& path) {
-  std::ifstream f(path);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
+using rig::test::slurp;
 }  // namespace
 
 TEST(Cli, RunsJsonShape) {

@@ -17,6 +17,7 @@
 
 #include "rig/db/results_db.hpp"
 #include "temp_db.hpp"
+#include "../common/cli_support.hpp"
 
 using namespace rig::db;
 namespace fs = std::filesystem;
@@ -25,28 +26,9 @@ namespace {
 
 const fs::path kFixture = fs::path(RIG_SOURCE_DIR) / "tests/db/fixtures/schema2/schema2.sqlite";
 
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
+using rig::test::slurp;
 
-struct Result {
-  int code = -1;
-  std::string out;
-};
-Result run_rig(const std::string& args) {
-  Result r;
-  FILE* p = ::popen((std::string(RIG_EXE) + " " + args + " 2>&1").c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf{};
-  std::size_t n;
-  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int st = ::pclose(p);
-  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
-}
+rig::test::Cmd run_rig(const std::string& args) { return rig::test::run(std::string(RIG_EXE) + " " + args + " 2>&1"); }
 
 class Migration : public ::testing::Test {
  protected:

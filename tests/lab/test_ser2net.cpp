@@ -22,6 +22,7 @@
 #include "drivers/open_transport.hpp"
 #include "drivers/port_lock.hpp"
 #include "drivers/rfc2217_transport.hpp"
+#include "../common/cli_support.hpp"
 #include "../drivers/support.hpp"
 #include "lab_fixture.hpp"
 
@@ -33,22 +34,8 @@ namespace {
 
 bool process_exists(pid_t pid) { return pid > 0 && (::kill(pid, 0) == 0 || errno != ESRCH); }
 
-struct Cmd {
-  int code = -1;
-  std::string out;
-};
-
-Cmd run(const std::string& cmd) {
-  Cmd r;
-  FILE* p = ::popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  std::size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
-  const int st = ::pclose(p);
-  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
-}
+using rig::test::Cmd;
+using rig::test::run;
 
 // A fresh folder for one test, removed with everything in it when the test ends (declare it
 // before the export, so the export - whose logs live there - is stopped first).
@@ -249,7 +236,7 @@ TEST(Ser2net, NothingSurvivesATestProcessKilledMidRun) {
 
 namespace {
 
-std::string rig() { return std::string(RIG_BINARY); }
+std::string rig_binary() { return std::string(RIG_BINARY); }
 
 struct RigRun {
   int code = -1;
@@ -263,7 +250,7 @@ fs::path shipped(const std::string& scenario) { return fs::path(RIG_SOURCE_DIR) 
 RigRun rig_run(const fs::path& dir, const fs::path& scenario, const std::string& port_args) {
   RigRun r;
   const fs::path db = dir / "results.sqlite";
-  const Cmd c = run(fmt::format("{} run {} --db {} --json --emulator {} {} 2>{}", rig(), scenario.string(), db.string(),
+  const Cmd c = run(fmt::format("{} run {} --db {} --json --emulator {} {} 2>{}", rig_binary(), scenario.string(), db.string(),
                                 RIG_EMULATOR, port_args, (dir / "err.txt").string()));
   r.code = c.code;
   r.err = lab_test::slurp(dir / "err.txt");
@@ -275,7 +262,7 @@ RigRun rig_run(const fs::path& dir, const fs::path& scenario, const std::string&
   }
   if (!r.run["id"].is_number()) return r;
   const fs::path csv = dir / "board.csv";
-  const Cmd e = run(fmt::format("{} export {} --stream board --db {} --out {} 2>&1", rig(), r.run["id"].dump(), db.string(),
+  const Cmd e = run(fmt::format("{} export {} --stream board --db {} --out {} 2>&1", rig_binary(), r.run["id"].dump(), db.string(),
                                 csv.string()));
   if (e.code != 0) r.err += "\nexport failed: " + e.out;
   r.board_csv = lab_test::slurp(csv);
@@ -347,7 +334,7 @@ TEST(Ser2netRig, ASecondRigOnTheSameExportIsRefusedNamingTheFirst) {
   lab_test::Ser2netExport exp(export_options(dir, Protocol::rfc2217));
   const std::string url = exp.url();
   // The first rig holds the port for the paper run (seconds); the lock file shows when it has it.
-  lab_test::Child first({rig(), "run", std::string(RIG_SOURCE_DIR) + "/scenarios/paper.toml", "--db",
+  lab_test::Child first({rig_binary(), "run", std::string(RIG_SOURCE_DIR) + "/scenarios/paper.toml", "--db",
                          (dir / "first.sqlite").string(), "--port", url},
                         (dir / "first.err").string());
   auto lockdir = lock_directory();
@@ -358,7 +345,7 @@ TEST(Ser2netRig, ASecondRigOnTheSameExportIsRefusedNamingTheFirst) {
     std::this_thread::sleep_for(std::chrono::milliseconds(2));  // the lock file appearing has no event
   ASSERT_TRUE(fs::exists(lock_file)) << "the first rig never locked " << lock_file << ": " << first.output()
                                      << lab_test::slurp(dir / "first.err");
-  const Cmd second = run(fmt::format("{} run {}/scenarios/paper.toml --db {} --port '{}' 2>&1", rig(), RIG_SOURCE_DIR,
+  const Cmd second = run(fmt::format("{} run {}/scenarios/paper.toml --db {} --port '{}' 2>&1", rig_binary(), RIG_SOURCE_DIR,
                                      (dir / "second.sqlite").string(), url));
   EXPECT_NE(second.code, 0);
   EXPECT_NE(second.out.find(fmt::format("busy, held by PID {} (rig run", first.pid())), std::string::npos) << second.out;

@@ -1,4 +1,5 @@
-// What the CLI tests of rig/core share: run a shell command and capture its stdout, read a file.
+// What the tests that run programs share (tests/core, db, c3x, analysis, acceptance, lab): run a
+// shell command and capture its stdout, read a file.
 #pragma once
 
 #include <sys/wait.h>
