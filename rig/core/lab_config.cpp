@@ -11,6 +11,7 @@
 #include <toml++/toml.h>
 
 #include "rig/core/run_sinks.hpp"
+#include "rig/core/toml_names.hpp"
 #include "rig/db/results_db.hpp"
 #include "rig/support/errors.hpp"
 #include "rig/support/text.hpp"
@@ -25,17 +26,7 @@ std::string env(const char* name) {
   return v ? v : "";
 }
 
-std::string type_name(const toml::node& n) {
-  switch (n.type()) {
-    case toml::node_type::string: return "a string";
-    case toml::node_type::integer: return "an integer";
-    case toml::node_type::floating_point: return "a float";
-    case toml::node_type::boolean: return "a boolean";
-    case toml::node_type::table: return "a table";
-    case toml::node_type::array: return "an array";
-    default: return "a date/time";
-  }
-}
+std::string type_name(const toml::node& n) { return toml_type_name(n); }
 
 std::size_t line_of(const toml::node& n) { return n.source().begin.line; }
 

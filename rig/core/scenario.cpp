@@ -1,6 +1,7 @@
 // Strict TOML scenario loader. Every table lists the keys it accepts; anything else is an error
 // with its line, so a typo in a limit can never silently disable a criterion.
 #include "rig/core/scenario.hpp"
+#include "rig/core/toml_names.hpp"
 
 #include <algorithm>
 #include <cctype>
@@ -154,17 +155,7 @@ class TableReader {
   }
 
  private:
-  static std::string type_name(const toml::node& n) {
-    switch (n.type()) {
-      case toml::node_type::string: return "a string";
-      case toml::node_type::integer: return "an integer";
-      case toml::node_type::floating_point: return "a float";
-      case toml::node_type::boolean: return "a boolean";
-      case toml::node_type::table: return "a table";
-      case toml::node_type::array: return "an array";
-      default: return "a date/time";
-    }
-  }
+  static std::string type_name(const toml::node& n) { return toml_type_name(n); }
   const toml::table& table_;
   std::string path_;
   fs::path file_;
