@@ -37,60 +37,44 @@ CLEAN = {
 
 
 class CheckLayers(unittest.TestCase):
+    def rejects(self, extra, *needles):
+        """The clean tree plus `extra` fails (exit 1) with each needle in the output."""
+        rc, out = run({**CLEAN, **extra})
+        self.assertEqual(rc, 1, out)
+        for needle in needles:
+            self.assertIn(needle, out)
+
     def test_clean_tree_passes(self):
         rc, out = run(CLEAN)
         self.assertEqual(rc, 0, out)
         self.assertIn("all in the allowed direction, no cycle", out)
 
     def test_upward_include_rejected_with_file_line_and_rule(self):
-        tree = dict(CLEAN)
-        tree["drivers/session.cpp"] = '// a comment\n#include "rig/core/runner.cpp"\n'
-        rc, out = run(tree)
-        self.assertEqual(rc, 1, out)
-        self.assertIn('drivers/session.cpp:2: #include "rig/core/runner.cpp": drivers -> rig/core is not allowed '
-                      '(drivers may include only dsp-bridge/platform, dsp-bridge/wire, hostio)', out)
+        self.rejects({"drivers/session.cpp": '// a comment\n#include "rig/core/runner.cpp"\n'},
+                     'drivers/session.cpp:2: #include "rig/core/runner.cpp": drivers -> rig/core is not allowed '
+                     '(drivers may include only dsp-bridge/platform, dsp-bridge/wire, hostio)')
 
-    def test_reports_may_not_reach_core_or_sqlite_side(self):
-        tree = dict(CLEAN)
-        tree["rig/core/scenario.hpp"] = ""
-        tree["reports/trend.cpp"] = '#include "rig/core/scenario.hpp"\n'
-        rc, out = run(tree)
-        self.assertEqual(rc, 1, out)
-        self.assertIn("reports/trend.cpp:1:", out)
-        self.assertIn("reports -> rig/core is not allowed", out)
+    def test_reports_may_not_reach_core(self):
+        self.rejects({"rig/core/scenario.hpp": "", "reports/trend.cpp": '#include "rig/core/scenario.hpp"\n'},
+                     "reports/trend.cpp:1:", "reports -> rig/core is not allowed")
 
     def test_board_code_may_not_include_host_code(self):
-        tree = dict(CLEAN)
-        tree["dsp-bridge/wire/wire.c"] = '#include "wire.h"\n#include "drivers/link.hpp"\n'
-        rc, out = run(tree)
-        self.assertEqual(rc, 1, out)
-        self.assertIn("dsp-bridge/wire/wire.c:2:", out)
-        self.assertIn("dsp-bridge/wire -> drivers is not allowed", out)
+        self.rejects({"dsp-bridge/wire/wire.c": '#include "wire.h"\n#include "drivers/link.hpp"\n'},
+                     "dsp-bridge/wire/wire.c:2:", "dsp-bridge/wire -> drivers is not allowed")
 
     def test_cycle_between_folders_named(self):
-        tree = dict(CLEAN)
-        tree["dsp-bridge/wire/wire.c"] = '#include "drivers/link.hpp"\n'
-        rc, out = run(tree)
-        self.assertEqual(rc, 1, out)
-        self.assertIn("cycle between modules: ", out)
-        self.assertIn("dsp-bridge/wire -> drivers (dsp-bridge/wire/wire.c:1)", out)
-        self.assertIn("drivers -> dsp-bridge/wire (drivers/link.hpp:1)", out)
+        self.rejects({"dsp-bridge/wire/wire.c": '#include "drivers/link.hpp"\n'},
+                     "cycle between modules: ", "dsp-bridge/wire -> drivers (dsp-bridge/wire/wire.c:1)",
+                     "drivers -> dsp-bridge/wire (drivers/link.hpp:1)")
 
     def test_nothing_includes_tests(self):
-        tree = dict(CLEAN)
-        tree["rig/core/phase.cpp"] = '#include "tests/core/helper.hpp"\n'
-        rc, out = run(tree)
-        self.assertEqual(rc, 1, out)
-        self.assertIn("rig/core/phase.cpp:1:", out)
-        self.assertIn("nothing outside tests may include it", out)
+        self.rejects({"rig/core/phase.cpp": '#include "tests/core/helper.hpp"\n'},
+                     "rig/core/phase.cpp:1:", "nothing outside tests may include it")
 
     def test_dotdot_and_unknown_headers_rejected(self):
-        tree = dict(CLEAN)
-        tree["rig/core/a.cpp"] = '#include "../db/view.hpp"\n#include "rig/core/nothere.hpp"\n'
-        rc, out = run(tree)
-        self.assertEqual(rc, 1, out)
-        self.assertIn('rig/core/a.cpp:1: #include "../db/view.hpp": a module names headers by module path', out)
-        self.assertIn('rig/core/a.cpp:2: #include "rig/core/nothere.hpp": no such header in the tree', out)
+        self.rejects({"rig/core/a.cpp": '#include "../db/view.hpp"\n#include "rig/core/nothere.hpp"\n'},
+                     'rig/core/a.cpp:1: #include "../db/view.hpp": a module names headers by module path',
+                     'rig/core/a.cpp:2: #include "rig/core/nothere.hpp": no such header in the tree')
 
     def test_doc_table_checked(self):
         table = subprocess.run([sys.executable, SCRIPT, "--markdown"], capture_output=True, text=True, check=True).stdout
