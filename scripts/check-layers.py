@@ -55,6 +55,20 @@ LAYERS = [
 # Tests and benchmarks may include any module (and their own helpers); nothing includes them.
 CLIENTS = ["tests", "bench"]
 
+# Libraries a module must not use even though the system include path offers them: the results
+# database and the scenario format belong to rig/db and rig/core (and rig/analysis's model files);
+# reports render rig/db's run view, drivers and the board side know nothing of either.
+NO_DB_NO_TOML = [("sqlite3.h", "the results database is rig/db's"),
+                 ("toml++/", "TOML files are read by rig/core and rig/analysis")]
+FORBIDDEN_SYSTEM = {m: NO_DB_NO_TOML for m in
+                    ["reports", "drivers", "hostio", "dsp-bridge/platform", "dsp-bridge/c3x", "dsp-bridge/wire",
+                     "dsp-bridge/filter", "dsp-bridge/firmware", "dsp-bridge/emulator", "rig/support"]}
+# Text a module must not contain: reports run no SQL of their own (no sqlite3_* call, no
+# ResultsDb::handle()).
+FORBIDDEN_TEXT = {"reports": [(re.compile(r"\bsqlite3_\w+|\.handle\(\)|->handle\(\)"),
+                               "reports render rig/db's RunView and run no SQL")]}
+SYSTEM_INCLUDE = re.compile(r'^\s*#\s*include\s*<([^>]+)>')
+
 SOURCE_SUFFIXES = (".c", ".h", ".cpp", ".hpp", ".cc", ".inc")
 SKIP_DIRS = {".git", ".ci"}
 INCLUDE = re.compile(r'^\s*#\s*include\s*"([^"]+)"')
@@ -124,6 +138,14 @@ def check(root):
             continue
         with open(os.path.join(root, rel), encoding="utf-8", errors="replace") as fh:
             for lineno, line in enumerate(fh, 1):
+                for pattern, why in FORBIDDEN_TEXT.get(src, []):
+                    for hit in pattern.finditer(line):
+                        problems.append("%s:%d: %s: %s" % (rel, lineno, hit.group(0), why))
+                sm = SYSTEM_INCLUDE.match(line)
+                if sm:
+                    for prefix, why in FORBIDDEN_SYSTEM.get(src, []):
+                        if sm.group(1).startswith(prefix):
+                            problems.append("%s:%d: #include <%s>: not in %s (%s)" % (rel, lineno, sm.group(1), src, why))
                 m = INCLUDE.match(line)
                 if not m:
                     continue

@@ -7,5 +7,6 @@ add_library(rig_db STATIC ${RIG_DB_SOURCES})
 add_library(rig::db ALIAS rig_db)
 rig_module_headers(rig_db rig/db)
 target_link_libraries(rig_db
-  PUBLIC rig::support nlohmann_json::nlohmann_json SQLite::SQLite3
-  PRIVATE dsp_c3x rig_warnings fmt::fmt ZLIB::ZLIB tomlplusplus::tomlplusplus)
+  PUBLIC rig::support nlohmann_json::nlohmann_json
+  # SQLite stays inside: results_db.hpp declares sqlite3 only as a type (handle(), for tools and tests).
+  PRIVATE SQLite::SQLite3 dsp_c3x rig_warnings fmt::fmt ZLIB::ZLIB tomlplusplus::tomlplusplus)

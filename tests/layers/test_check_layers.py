@@ -71,6 +71,14 @@ class CheckLayers(unittest.TestCase):
         self.rejects({"rig/core/phase.cpp": '#include "tests/core/helper.hpp"\n'},
                      "rig/core/phase.cpp:1:", "nothing outside tests may include it")
 
+    def test_reports_run_no_sql_and_read_no_toml(self):
+        self.rejects({"reports/run.cpp": '#include <sqlite3.h>\n#include <toml++/toml.h>\n'
+                                         'int f(Db& db) { return sqlite3_exec(db.handle(), "", 0, 0, 0); }\n'},
+                     "reports/run.cpp:1: #include <sqlite3.h>: not in reports (the results database is rig/db's)",
+                     "reports/run.cpp:2: #include <toml++/toml.h>: not in reports",
+                     "reports/run.cpp:3: sqlite3_exec: reports render rig/db's RunView and run no SQL",
+                     "reports/run.cpp:3: .handle(): reports render")
+
     def test_dotdot_and_unknown_headers_rejected(self):
         self.rejects({"rig/core/a.cpp": '#include "../db/view.hpp"\n#include "rig/core/nothere.hpp"\n'},
                      'rig/core/a.cpp:1: #include "../db/view.hpp": a module names headers by module path',
