@@ -10,6 +10,7 @@
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include "drivers/open_transport.hpp"
 #include "rig/core/run_sinks.hpp"
 #include "rig/core/toml_names.hpp"
 #include "rig/db/results_db.hpp"
@@ -130,7 +131,7 @@ LabConfig parse_lab_config(const std::string& text, const fs::path& file) {
         }
         if (!has_port) fail(file, pnode, qualified + ".port", "missing: the port this name stands for");
         if (!looks_like_port(np.port))
-          fail(file, pnode, qualified + ".port", fmt::format("'{}' is no port (a device, pty:PATH, tcp://, rfc2217:// or emulator)", np.port));
+          fail(file, pnode, qualified + ".port", fmt::format("'{}' is no port (expected {})", np.port, drivers::port_forms_list()));
         c.ports.push_back(std::move(np));
       }
     } else if (key == "baud") {
@@ -203,8 +204,9 @@ LabSettings resolve_lab_settings(const LabConfig& config, const SettingFlags& fl
       throw InputError(s.port->source, std::nullopt, s.port->value,
                        config.file ? fmt::format("no port of that name in {} (named ports: {})", config.file->string(),
                                                  names.empty() ? "none" : names)
-                                   : "no such port, and no configuration file names it (a device, pty:PATH, "
-                                     "tcp://HOST:PORT, rfc2217://HOST:PORT, emulator[:ARGS], or a [ports.NAME] of rig.toml)");
+                                   : fmt::format("no such port, and no configuration file names it (expected {}, or a "
+                                                 "[ports.NAME] of rig.toml)",
+                                                 drivers::port_forms_list()));
     }
     s.port_name = named->name;
     s.port = Sourced{named->port, fmt::format("{} via {} [ports.{}]", s.port->source, named->source, named->name)};
