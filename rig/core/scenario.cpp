@@ -1,6 +1,7 @@
 // Strict TOML scenario loader. Every table lists the keys it accepts; anything else is an error
 // with its line, so a typo in a limit can never silently disable a criterion.
 #include "rig/core/scenario.hpp"
+#include "rig/core/toml_names.hpp"
 
 #include <algorithm>
 #include <cctype>
@@ -15,6 +16,7 @@
 #include <toml++/toml.h>
 
 #include "rig/analysis/detrend.hpp"
+#include "rig/analysis/record_io.hpp"
 #include "rig/db/results_db.hpp"
 #include "rig/support/checked_number.hpp"
 #include "rig/support/errors.hpp"
@@ -153,17 +155,7 @@ class TableReader {
   }
 
  private:
-  static std::string type_name(const toml::node& n) {
-    switch (n.type()) {
-      case toml::node_type::string: return "a string";
-      case toml::node_type::integer: return "an integer";
-      case toml::node_type::floating_point: return "a float";
-      case toml::node_type::boolean: return "a boolean";
-      case toml::node_type::table: return "a table";
-      case toml::node_type::array: return "an array";
-      default: return "a date/time";
-    }
-  }
+  static std::string type_name(const toml::node& n) { return toml_type_name(n); }
   const toml::table& table_;
   std::string path_;
   fs::path file_;
@@ -214,10 +206,10 @@ void check_input_path(TableReader& r, const std::string& key, const std::string&
 // count against offset + samples (a CSV's rows are counted when it is read).
 void check_replay_file(TableReader& r, const SourceSpec& s) {
   check_input_path(r, "file", s.file.string(), rig::kMaxRecordFileBytes, "record file");
-  if (s.format == "csv") return;
+  const std::size_t width = rig::analysis::raw_sample_bytes(rig::analysis::parse_record_format(s.format, "source.format"));
+  if (width == 0) return;  // CSV
   std::error_code ec;
   const auto bytes = fs::file_size(s.file, ec);
-  const std::size_t width = s.format == "f32" ? 4 : 8;
   if (ec) return;
   const std::size_t n = static_cast<std::size_t>(bytes / width);
   if (s.offset >= n)
@@ -437,14 +429,15 @@ FilterSpec read_filter(TableReader& r, const fs::path& file, const fs::path& sha
 
 FaultSpec read_faults(TableReader& r) {
   FaultSpec f;
-  f.corrupt = r.probability("corrupt");
-  f.drop_bytes = r.probability("drop_bytes");
-  f.drop_frames = r.probability("drop_frames");
-  f.duplicate = r.probability("duplicate");
-  f.delay_ms = r.integer_in<int>("delay_ms", 0, 0, kMaxLinkMs);
-  f.stall_at_frame = r.integer_in<long>("stall_at_frame", -1, -1, std::numeric_limits<std::int32_t>::max());
-  f.stall_ms = r.integer_in<int>("stall_ms", 0, 0, kMaxLinkMs);
-  if (f.stall_at_frame >= 0 && f.stall_ms <= 0) r.fail(nullptr, "stall_ms", "stall_at_frame needs stall_ms > 0");
+  drivers::DirectionFaults& d = f.line;
+  d.corrupt_byte_p = r.probability("corrupt");
+  d.drop_byte_p = r.probability("drop_bytes");
+  d.drop_frame_p = r.probability("drop_frames");
+  d.dup_frame_p = r.probability("duplicate");
+  d.delay_ms = r.integer_in<int>("delay_ms", 0, 0, kMaxLinkMs);
+  d.stall_at_frame = r.integer_in<long>("stall_at_frame", -1, -1, std::numeric_limits<std::int32_t>::max());
+  d.stall_ms = r.integer_in<int>("stall_ms", 0, 0, kMaxLinkMs);
+  if (d.stall_at_frame >= 0 && d.stall_ms <= 0) r.fail(nullptr, "stall_ms", "stall_at_frame needs stall_ms > 0");
   auto seed = r.integer("seed");
   if (seed && *seed < 0) r.fail(r.find("seed"), "seed", "must be >= 0");
   f.seed = seed ? static_cast<std::uint64_t>(*seed) : 1;
