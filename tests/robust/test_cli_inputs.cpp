@@ -119,7 +119,13 @@ TEST(Limits, ADeviceOrAnOversizedRecordIsRefusedBeforeItIsRead) {
   // Before: `rig analyze /dev/zero --format f64 --rate 100` grew to 3.9 GB in 60 s and a 2 GB
   // sparse file to 4.2 GB. The shell bounds the old behaviour (2 GB of address space, 20 s).
   Workdir d;
+#if defined(__SANITIZE_ADDRESS__)
+  // ASan reserves terabytes of shadow address space at start-up: no `ulimit -v` under it. The
+  // time bound stays, and so does every assertion on the refusal.
+  const std::string bound = "timeout 20 ";
+#else
   const std::string bound = "ulimit -v 2000000; timeout 20 ";
+#endif
   const Cmd zero = d.rig("analyze /dev/zero --format f64 --rate 100", bound);
   EXPECT_EQ(zero.code, 2) << zero.all();
   EXPECT_NE(zero.err.find("/dev/zero: not a regular file"), std::string::npos) << zero.err;
