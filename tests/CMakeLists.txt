@@ -2,14 +2,16 @@
 include(GoogleTest)
 
 # Build time (docs/performance.md "Build and CI"): the tests' own code is compiled at -O1 in the
-# release build and -O0 in the sanitizer build. The code under test keeps its build's level (it
-# is built in its own folders, as shipped); only assertions, fixtures and set-up lose
-# optimisation they never needed, and codegen of GoogleTest's macros was most of a test file's
-# compile time (-O3: 9.1 s, -O1: 6.7 s, -O0: 4.9 s for tests/wire/test_cobs.cpp).
+# release build, as the sanitizer build compiles everything. The code under test keeps its -O3 (it
+# is built in its own folders, as shipped); only assertions, fixtures and set-up lose optimisation
+# they never needed, and -O3 codegen of GoogleTest's macros was most of a test file's compile time
+# (tests/wire/test_cobs.cpp: 9.1 s at -O3, 6.7 s at -O1). Not -O0: Eigen's SSE prefetches then
+# do not compile against a precompiled header.
+# At -O1 GCC 12 reports -Warray-bounds / -Wstringop-overflow / -Wrestrict inside libstdc++'s
+# std::string for `std::string("'") + path + "' "` (GCC bugs 105329, 105651: the flow analysis
+# sees the small-string buffer without the length check); off for test code only.
 if(CMAKE_BUILD_TYPE STREQUAL "Release")
-  add_compile_options(-O1)
-elseif(CMAKE_BUILD_TYPE STREQUAL "Sanitize")
-  add_compile_options(-O0)
+  add_compile_options(-O1 $<$<CXX_COMPILER_ID:GNU>:-Wno-array-bounds$<SEMICOLON>-Wno-stringop-overflow$<SEMICOLON>-Wno-restrict>)
 endif()
 
 # One precompiled GoogleTest/JSON/fmt header, reused by every C++-only test executable (same
