@@ -237,6 +237,9 @@ std::string verdict_text(const RunOutcome& o) {
     for (const auto& c : o.criteria) passed += c.pass ? 1 : 0;
     t += fmt::format("  {} of {} criteria passed\n", passed, o.criteria.size());
     const auto& tb = o.table2;
+    // The paper's columns beside ours only where the scenario reproduces the paper: beside an
+    // acceptance design or a real record they would read as this board's target.
+    if (o.shows_table2) {
     t += fmt::format("  Table 2 on the quiet scored samples (mean in {}, covariance and variance in {})\n",
                      o.signal_unit, unit_for(UnitRule::signal_squared, o.signal_unit).text);
     t += "                 paper original  paper filtered  measured raw    measured filtered\n";
@@ -249,6 +252,7 @@ std::string verdict_text(const RunOutcome& o) {
                      tb.raw_variance, tb.filtered_variance);
     t += fmt::format("    var. ratio   {:<31.4g} {:.4g}\n", P::kRawVariance / P::kFilteredVariance,
                      tb.filtered_variance > 0 ? tb.raw_variance / tb.filtered_variance : NAN);
+    }
     t += dynamics_text(o);
   }
   if (!o.reason.empty()) t += fmt::format("  reason: {}\n", o.reason);

@@ -156,6 +156,7 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& options, const Run
     out.metrics = std::move(scores.metrics);
     out.criteria = std::move(scores.criteria);
     out.table2 = scores.table2;
+    out.shows_table2 = sc.reproduces == "paper-table2";
     artifacts.link_stats = cap.link_json;
     artifacts.streams = {rig::db::Stream::from_c3x_words(rig::db::StreamKind::kRaw, src.rate_hz, plan.input_words),
                          rig::db::Stream::from_c3x_words(rig::db::StreamKind::kBoard, src.rate_hz,

@@ -78,6 +78,7 @@ struct RunOutcome {
   std::vector<rig::db::Metric> metrics;
   std::vector<rig::db::CriterionRecord> criteria;
   Table2 table2;
+  bool shows_table2 = false;          // the scenario reproduces the paper's Table 2 (`reproduces`)
   double duration_s = 0;
   std::size_t samples = 0;            // the source record's samples (what the run was to stream)
   std::size_t samples_streamed = 0;   // of those, the board's output received (the console says so)

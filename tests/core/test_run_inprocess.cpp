@@ -232,7 +232,7 @@ TEST_F(InProcess, LinkFailureRecordsPhaseAndErrorKind) {
 // docs/filter.md ("Dynamic response": DC gain 0.82127, rise 0.20472 s, settling 0.35446 s, LF group
 // delay 0.08826 s, bandwidth 1.7108 Hz).
 std::string dynamics_text(const std::string& acceptance) {
-  return "name = \"dyn\"\n[source]\nkind = \"synth\"\nmodel = \"paper\"\nsamples = 8000\nseed = 11\nbias = 2.4899\n"
+  return "name = \"dyn\"\nreproduces = \"paper-table2\"\n[source]\nkind = \"synth\"\nmodel = \"paper\"\nsamples = 8000\nseed = 11\nbias = 2.4899\n"
          "[dynamics]\nstart_s = 17.0\nconstant_rate = 30.0\nconstant_s = 5.0\nconstant_settle_s = 2.0\n"
          "step_rate = 80.0\nstep_s = 5.0\nsine_amplitude = 10.0\nsine_hz = [0.5, 1.0, 1.59, 2.0, 2.52, 4.0]\n"
          "sine_settle_s = 2.0\n[filter]\nform = \"paper\"\nmodel = \"paper\"\nr_over_q = 100.0\n[acceptance]\n" +
@@ -256,6 +256,12 @@ TEST_F(InProcess, ConsoleShowsUnitsSplitVerdictsAndTheFilterDynamics) {
   EXPECT_NE(text.find("within [0.9, 1.1]"), std::string::npos) << text;
   EXPECT_NE(text.find("1 of 2 criteria passed"), std::string::npos) << text;
   EXPECT_NE(text.find("(deg/s)^2"), std::string::npos) << "Table 2 or criteria without units";
+  EXPECT_NE(text.find("paper original"), std::string::npos) << text;
+  // The paper's columns only where the scenario reproduces the paper (`reproduces`): beside any
+  // other design they would read as its target.
+  RunOutcome other = o;
+  other.shows_table2 = false;
+  EXPECT_EQ(rig::core::verdict_text(other).find("paper original"), std::string::npos);
   EXPECT_EQ(text.find("units"), std::string::npos) << text;
   // The dynamics beside Table 2, and the finding of issue #9 in numbers.
   EXPECT_NE(text.find("DC gain           0.821"), std::string::npos) << text;
