@@ -11,6 +11,8 @@
 #include "drivers/frame_io.hpp"
 #include "drivers/link_protocol.hpp"
 
+#include "../common/protocol_support.hpp"
+
 using namespace drivers;
 
 namespace {
@@ -98,12 +100,7 @@ struct Stream {
 
   // Every transmission the protocol wants at `now`, each written at once.
   std::vector<Transmission> send(LinkTime now) {
-    std::vector<Transmission> sent;
-    while (auto t = proto.next_transmission(now)) {
-      proto.on_sent(*t, now);
-      sent.push_back(std::move(*t));
-    }
-    return sent;
+    return test_common::send_all(proto, now);
   }
   std::vector<std::size_t> firsts(const std::vector<Transmission>& ts) {
     std::vector<std::size_t> f;

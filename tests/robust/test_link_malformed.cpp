@@ -13,6 +13,8 @@
 
 #include "drivers/link_protocol.hpp"
 
+#include "../common/protocol_support.hpp"
+
 using namespace drivers;
 
 namespace {
@@ -55,12 +57,7 @@ struct Line {
   SeqCounter seqs;
   StreamProtocol proto{plan(), in, out, seqs, T0};
   std::vector<Transmission> send(LinkTime now) {
-    std::vector<Transmission> sent;
-    while (auto t = proto.next_transmission(now)) {
-      proto.on_sent(*t, now);
-      sent.push_back(std::move(*t));
-    }
-    return sent;
+    return test_common::send_all(proto, now);
   }
 };
 
