@@ -29,10 +29,18 @@ set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 add_library(rig_warnings INTERFACE)
 target_compile_options(rig_warnings INTERFACE -Wall -Wextra
   $<$<BOOL:${RIG_WARNINGS_AS_ERRORS}>:-Werror>)
-# Build type "Sanitize": -O1 with line tables only. ASan+UBSan at -O2 -g took ~3x longer to compile
-# on two cores, and the stack traces need no more than line numbers.
-set(CMAKE_C_FLAGS_SANITIZE "-O1 -g1" CACHE STRING "" FORCE)
-set(CMAKE_CXX_FLAGS_SANITIZE "-O1 -g1" CACHE STRING "" FORCE)
+# Build type "Sanitize": line tables only (the stack traces need no more than line numbers). With
+# clang (scripts/test.sh picks it for RIG_SANITIZE=1) at -O0, except numerical code at -O1
+# (rig_numeric_code(), cmake/rig_module.cmake): clang at -O0 compiles the ASan+UBSan build in a
+# third of GCC's -O1 time. GCC keeps -O1 throughout: at -O0 Eigen's SSE prefetch intrinsics do not
+# compile against a precompiled header made at another level.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  set(rig_sanitize_flags "-O0 -g1")
+else()
+  set(rig_sanitize_flags "-O1 -g1")
+endif()
+set(CMAKE_C_FLAGS_SANITIZE "${rig_sanitize_flags}" CACHE STRING "" FORCE)
+set(CMAKE_CXX_FLAGS_SANITIZE "${rig_sanitize_flags}" CACHE STRING "" FORCE)
 if(RIG_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   # GCC 12's flow analysis under ASan instrumentation reports -Wmaybe-uninitialized inside
@@ -40,7 +48,13 @@ if(RIG_SANITIZE)
   # keeps the warning, the sanitizers themselves check the real thing at run time.
   target_compile_options(rig_warnings INTERFACE $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
   add_link_options(-fsanitize=address,undefined)
+  # clang's `function` check (not in GCC's set) emits section differences clang 14 cannot assemble in
+  # coroutine frames (dsp-bridge/emulator/link.cpp: "Cannot represent a difference across sections").
+  add_compile_options($<$<COMPILE_LANG_AND_ID:CXX,Clang>:-fno-sanitize=function>)
 endif()
+# Boost 1.74 enables co_await for clang only with the Coroutines TS (<experimental/coroutine>, libc++);
+# clang 14 has C++20 coroutines with libstdc++'s <coroutine>, which Asio then finds by itself.
+add_compile_definitions($<$<COMPILE_LANG_AND_ID:CXX,Clang>:BOOST_ASIO_HAS_CO_AWAIT=1>)
 # The host must compute what the target computes: no reassociation, no FMA contraction.
 add_compile_options(-fno-fast-math $<$<COMPILE_LANGUAGE:C,CXX>:-ffp-contract=off>)
 

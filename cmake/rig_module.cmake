@@ -12,3 +12,19 @@ function(rig_module_headers target module)
   endif()
   target_include_directories(${target} PUBLIC ${root})
 endfunction()
+
+# rig_numeric_code(): the code in this folder (and below) is numerical - filters, C3x arithmetic,
+# model fitting, and the tests that run them for millions of samples. The Sanitize build compiles
+# everything else at -O0, where clang with ASan+UBSan is 2-4x faster to compile than at -O1, and
+# the release build compiles the tests' own code at -O0 (tests/CMakeLists.txt). Numerical code
+# keeps -O1 there, because at -O0 Eigen's expression templates run 10-15x slower and the tests
+# would spend what the build saved (docs/performance.md "Build and CI"). Release libraries keep -O3.
+if(CMAKE_BUILD_TYPE STREQUAL "Sanitize" OR CMAKE_BUILD_TYPE STREQUAL "Release")
+  set(RIG_NUMERIC_TEST_FLAGS -O1)
+endif()
+macro(rig_numeric_code)
+  set_property(DIRECTORY PROPERTY RIG_NUMERIC_CODE TRUE)
+  if(CMAKE_BUILD_TYPE STREQUAL "Sanitize" OR (RIG_TEST_CODE AND CMAKE_BUILD_TYPE STREQUAL "Release"))
+    add_compile_options(-O1)
+  endif()
+endmacro()

@@ -35,7 +35,6 @@ namespace {
 // dash pattern, marker or hatching, so the page reads in greyscale too.
 constexpr const char* kRawColor = "#0072B2";
 constexpr const char* kBoardColor = "#D55E00";
-constexpr const char* kReferenceColor = "#009E73";
 constexpr const char* kGuideColor = "#444444";
 constexpr const char* kLimitColor = "#B2182B";
 constexpr const char* kSignalColor = "#555555";

@@ -1,6 +1,7 @@
 # dsp_c3x: TMS320C3x floating-point formats and arithmetic model (C89, integer-only arithmetic,
 # no heap, no I/O). Used by the filter's C3x variant, the emulator and the host tools.
 # Spec and guide references: docs/c3x-float.md.
+rig_numeric_code()  # cmake/rig_module.cmake: -O1 in the Sanitize build
 add_library(dsp_c3x STATIC c3x_float.c)
 add_library(dsp::c3x ALIAS dsp_c3x)
 target_include_directories(dsp_c3x PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -5,6 +5,7 @@
 # (filter design, reference and modelled runners, closed-form dynamic response). kf_fast.cpp: the host-only fast exact loops
 # of the fixed-gain phase behind kf_<v>_run (C++20; never part of the board build).
 # Docs: docs/filter.md.
+rig_numeric_code()  # cmake/rig_module.cmake: -O1 in the Sanitize build
 add_library(dsp_filter STATIC kf_dbl.c kf_f32.c kf_c3x.c kf_fast.cpp)
 add_library(dsp::filter ALIAS dsp_filter)
 target_include_directories(dsp_filter PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -2,6 +2,7 @@
 # reply cache, filter dispatch. dsp_firmware_kf binds the filter core's host arithmetics
 # (c3x model, ieee32, double) to it. fw_main() and the native binding (FW_BOARD_MAIN) are for
 # the board toolchain only and are not built here. Docs: docs/emulator.md.
+rig_numeric_code()  # cmake/rig_module.cmake: -O1 in the Sanitize build
 add_library(dsp_firmware STATIC fw_main.c)
 add_library(dsp::firmware ALIAS dsp_firmware)
 target_include_directories(dsp_firmware PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

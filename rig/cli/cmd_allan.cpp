@@ -29,6 +29,8 @@
 #include "rig/support/errors.hpp"
 #include "rig/support/input_limits.hpp"
 
+// Named per command so the commands compile as one unity source (rig/cli/CMakeLists.txt).
+namespace rig_cmd_allan {
 namespace {
 
 namespace ra = rig::analysis;
@@ -318,3 +320,4 @@ const bool registered = rig::cli::register_command(
      }});
 
 }  // namespace
+}  // namespace rig_cmd_allan

@@ -30,6 +30,8 @@
 #include "rig/support/text.hpp"
 #include "rig/support/input_limits.hpp"
 
+// Named per command so the commands compile as one unity source (rig/cli/CMakeLists.txt).
+namespace rig_cmd_analyze {
 namespace {
 
 using namespace rig::analysis;
@@ -555,3 +557,4 @@ const bool registered = rig::cli::register_command(
      }});
 
 }  // namespace
+}  // namespace rig_cmd_analyze

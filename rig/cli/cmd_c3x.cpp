@@ -17,6 +17,8 @@
 #include "rig/cli/command.hpp"
 #include "rig/support/errors.hpp"
 
+// Named per command so the commands compile as one unity source (rig/cli/CMakeLists.txt).
+namespace rig_cmd_c3x {
 namespace {
 
 constexpr const char* kOutOfRange =
@@ -127,3 +129,4 @@ const bool registered = rig::cli::register_command(
      }});
 
 }  // namespace
+}  // namespace rig_cmd_c3x

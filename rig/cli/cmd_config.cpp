@@ -12,6 +12,8 @@
 #include "rig/core/lab_config.hpp"
 #include "rig/support/errors.hpp"
 
+// Named per command so the commands compile as one unity source (rig/cli/CMakeLists.txt).
+namespace rig_cmd_config {
 namespace {
 
 struct ConfigOpts {
@@ -84,3 +86,4 @@ const bool registered = rig::cli::register_command(
      }});
 
 }  // namespace
+}  // namespace rig_cmd_config

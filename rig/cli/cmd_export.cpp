@@ -15,6 +15,8 @@
 #include "rig/support/errors.hpp"
 #include "rig/support/output_file.hpp"
 
+// Named per command so the commands compile as one unity source (rig/cli/CMakeLists.txt).
+namespace rig_cmd_export {
 namespace {
 
 using namespace rig::db;
@@ -69,3 +71,4 @@ const bool export_registered = rig::cli::register_command(
      }});
 
 }  // namespace
+}  // namespace rig_cmd_export

@@ -17,6 +17,8 @@
 #include "rig/cli/flag_checks.hpp"
 #include "rig/support/errors.hpp"
 
+// Named per command so the commands compile as one unity source (rig/cli/CMakeLists.txt).
+namespace rig_cmd_linkfault {
 namespace {
 
 std::atomic<bool> g_stop{false};
@@ -113,3 +115,4 @@ const bool registered = rig::cli::register_command(
      }});
 
 }  // namespace
+}  // namespace rig_cmd_linkfault

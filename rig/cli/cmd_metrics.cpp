@@ -11,6 +11,8 @@
 #include "rig/core/metric_registry.hpp"
 #include "rig/support/errors.hpp"
 
+// Named per command so the commands compile as one unity source (rig/cli/CMakeLists.txt).
+namespace rig_cmd_metrics {
 namespace {
 
 struct MetricsOpts {
@@ -44,3 +46,4 @@ const bool registered = rig::cli::register_command(
      }});
 
 }  // namespace
+}  // namespace rig_cmd_metrics

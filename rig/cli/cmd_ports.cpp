@@ -10,6 +10,8 @@
 #include "rig/cli/command.hpp"
 #include "rig/support/errors.hpp"
 
+// Named per command so the commands compile as one unity source (rig/cli/CMakeLists.txt).
+namespace rig_cmd_ports {
 namespace {
 
 struct Opts {
@@ -59,3 +61,4 @@ const bool registered = rig::cli::register_command(
      }});
 
 }  // namespace
+}  // namespace rig_cmd_ports

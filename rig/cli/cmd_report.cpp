@@ -20,6 +20,8 @@
 #include "rig/support/errors.hpp"
 #include "rig/support/output_file.hpp"
 
+// Named per command so the commands compile as one unity source (rig/cli/CMakeLists.txt).
+namespace rig_cmd_report {
 namespace {
 
 struct ReportOpts {
@@ -106,3 +108,4 @@ const bool registered = rig::cli::register_command(
      }});
 
 }  // namespace
+}  // namespace rig_cmd_report

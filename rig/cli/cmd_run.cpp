@@ -40,6 +40,8 @@
 #define RIG_VERSION_STRING "unknown"
 #endif
 
+// Named per command so the commands compile as one unity source (rig/cli/CMakeLists.txt).
+namespace rig_cmd_run {
 namespace {
 
 namespace fs = std::filesystem;
@@ -545,3 +547,4 @@ const bool registered = rig::cli::register_command(
      }});
 
 }  // namespace
+}  // namespace rig_cmd_run

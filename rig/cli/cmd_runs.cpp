@@ -14,6 +14,8 @@
 #include "rig/db/run_json.hpp"
 #include "rig/support/errors.hpp"
 
+// Named per command so the commands compile as one unity source (rig/cli/CMakeLists.txt).
+namespace rig_cmd_runs {
 namespace {
 
 using namespace rig::db;
@@ -70,3 +72,4 @@ const bool runs_registered = rig::cli::register_command(
      }});
 
 }  // namespace
+}  // namespace rig_cmd_runs

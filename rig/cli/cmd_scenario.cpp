@@ -11,6 +11,8 @@
 #include "rig/core/scenario_set.hpp"
 #include "rig/support/errors.hpp"
 
+// Named per command so the commands compile as one unity source (rig/cli/CMakeLists.txt).
+namespace rig_cmd_scenario {
 namespace {
 
 struct CheckOpts {
@@ -46,3 +48,4 @@ const bool registered = rig::cli::register_command(
      }});
 
 }  // namespace
+}  // namespace rig_cmd_scenario

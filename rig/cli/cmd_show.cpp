@@ -16,6 +16,8 @@
 #include "rig/db/run_json.hpp"
 #include "rig/support/errors.hpp"
 
+// Named per command so the commands compile as one unity source (rig/cli/CMakeLists.txt).
+namespace rig_cmd_show {
 namespace {
 
 using namespace rig::db;
@@ -115,3 +117,4 @@ const bool show_registered = rig::cli::register_command(
      }});
 
 }  // namespace
+}  // namespace rig_cmd_show

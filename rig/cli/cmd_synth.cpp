@@ -18,6 +18,8 @@
 #include "rig/support/input_limits.hpp"
 #include "rig/support/output_file.hpp"
 
+// Named per command so the commands compile as one unity source (rig/cli/CMakeLists.txt).
+namespace rig_cmd_synth {
 namespace {
 
 struct Opts {
@@ -117,3 +119,4 @@ const bool registered = rig::cli::register_command(
      }});
 
 }  // namespace
+}  // namespace rig_cmd_synth

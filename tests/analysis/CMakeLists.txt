@@ -1,4 +1,5 @@
 # One test executable per test_*.cpp, so one file mid-edit never blocks the others.
+rig_numeric_code()  # cmake/rig_module.cmake: -O1 in the Sanitize build
 file(GLOB RIG_ANALYSIS_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 foreach(src ${RIG_ANALYSIS_TESTS})
   get_filename_component(name ${src} NAME_WE)

@@ -1,6 +1,7 @@
 # C3x float model tests: one executable per test_*.cpp. The model's tests also run against
 # dsp_c3x_portable (the 32-bit-only code path the TI compiler takes); test_c3x_cli.cpp runs the
 # built `rig`.
+rig_numeric_code()  # cmake/rig_module.cmake: -O1 in the Sanitize build
 file(GLOB RIG_C3X_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 foreach(src ${RIG_C3X_TESTS})
   get_filename_component(name ${src} NAME_WE)

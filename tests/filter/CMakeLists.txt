@@ -1,4 +1,5 @@
 # One test executable per test_*.cpp (filter core: reference, precision, paper figures, config).
+rig_numeric_code()  # cmake/rig_module.cmake: -O1 in the Sanitize build
 file(GLOB RIG_FILTER_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 foreach(src ${RIG_FILTER_TESTS})
   get_filename_component(name ${src} NAME_WE)

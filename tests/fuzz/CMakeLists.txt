@@ -97,5 +97,5 @@ foreach(target fuzz_csv_record fuzz_model_file fuzz_scenario)
     COMMAND ${bin} -max_total_time=5 -seed=1 -max_len=4096 -rss_limit_mb=1024 -timeout=10
             -artifact_prefix=${CMAKE_CURRENT_BINARY_DIR}/artifact_${target}_ ${work} ${seeds} ${extra_seeds}
     WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
-  set_tests_properties(${target}_bounded PROPERTIES TIMEOUT 120)
+  set_tests_properties(${target}_bounded PROPERTIES TIMEOUT 120 COST 6)  # long ones first
 endforeach()

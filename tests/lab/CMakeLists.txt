@@ -14,7 +14,9 @@ endif()
 target_compile_definitions(lab_test_ser2net PRIVATE RIG_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   RIG_BINARY="$<TARGET_FILE:rig>" RIG_EMULATOR="$<TARGET_FILE:vc33-emu>")
 add_dependencies(lab_test_ser2net rig vc33-emu)
-gtest_discover_tests(lab_test_ser2net DISCOVERY_TIMEOUT 60 PROPERTIES LABELS lab)
+# COST 50: the longest tests (the link-fault run through ser2net takes ~45 s) start first; a fresh
+# build has no CTest timing data to order by.
+gtest_discover_tests(lab_test_ser2net DISCOVERY_TIMEOUT 60 PROPERTIES LABELS lab COST 50)
 
 # lab_export: a live export for scripts (the labgrid example's driver).
 add_executable(lab_export lab_export.cpp)

@@ -15,6 +15,18 @@
 
 #include "cli.hpp"
 
+// GCC says __SANITIZE_ADDRESS__, clang __has_feature(address_sanitizer).
+#if defined(__SANITIZE_ADDRESS__)
+#define RIG_UNDER_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define RIG_UNDER_ASAN 1
+#endif
+#endif
+#ifndef RIG_UNDER_ASAN
+#define RIG_UNDER_ASAN 0
+#endif
+
 using namespace robust;
 
 namespace {
@@ -119,7 +131,7 @@ TEST(Limits, ADeviceOrAnOversizedRecordIsRefusedBeforeItIsRead) {
   // Before: `rig analyze /dev/zero --format f64 --rate 100` grew to 3.9 GB in 60 s and a 2 GB
   // sparse file to 4.2 GB. The shell bounds the old behaviour (2 GB of address space, 20 s).
   Workdir d;
-#if defined(__SANITIZE_ADDRESS__)
+#if RIG_UNDER_ASAN
   // ASan reserves terabytes of shadow address space at start-up: no `ulimit -v` under it. The
   // time bound stays, and so does every assertion on the refusal.
   const std::string bound = "timeout 20 ";
@@ -174,7 +186,7 @@ long peak_rss_kib(const Workdir& d, const std::vector<std::string>& args) {
 TEST(Limits, ALongRunHoldsEachSampleInUnder40Bytes) {
   // Before: a run held its samples as doubles and as words several times over, about 68 bytes
   // per sample at its peak (a 1e7-sample soak peaked at 676 MB; docs/performance.md "Memory").
-#if defined(__SANITIZE_ADDRESS__)
+#if RIG_UNDER_ASAN
   GTEST_SKIP() << "AddressSanitizer's shadow memory and quarantine make resident memory no measure of the rig's";
 #endif
   Workdir d;

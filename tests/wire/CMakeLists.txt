@@ -47,7 +47,8 @@ if(RIG_WIRE_FUZZ_OK)
     COMMAND ${fuzz_bin} -max_total_time=20 -seed=1 -max_len=2048 -rss_limit_mb=1024
             -artifact_prefix=${CMAKE_CURRENT_BINARY_DIR}/fuzz_artifact_ ${work_dir} ${seed_dir}
     WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
-  set_tests_properties(wire_fuzz_bounded PROPERTIES FIXTURES_REQUIRED wire_fuzz_corpus TIMEOUT 120)
+  # COST: the longest tests start first (a fresh build has no CTest timing data to order by).
+  set_tests_properties(wire_fuzz_bounded PROPERTIES FIXTURES_REQUIRED wire_fuzz_corpus TIMEOUT 120 COST 20)
 else()
   message(STATUS "wire: clang with libFuzzer runtime not found: fuzz_wire_decoder and wire_fuzz_bounded skipped")
 endif()
