@@ -97,6 +97,20 @@ add_subdirectory(drivers)
 add_subdirectory(rig)
 add_subdirectory(reports)
 add_subdirectory(rig/cli)   # the `rig` executable, last: it links every module
+
+# ---- unity builds (docs/performance.md "Build and CI") ----
+# The libraries and the commands compile a few sources at a time as one: their files share the
+# instantiations of fmt, JSON, CLI11, Eigen and the standard library, whose code generation was
+# most of each file's compile time. scripts/check-unity.py (CTest layers.unity_<target>) fails on
+# what would then change meaning: a file-local name defined in two sources, or a namespace-scope
+# `using namespace` that would reach the next file.
+option(RIG_UNITY "Compile the libraries and commands as unity sources" ON)
+set(RIG_UNITY_TARGETS rig rig_analysis rig_core rig_drivers rig_db rig_reports)
+if(RIG_UNITY)
+  foreach(t ${RIG_UNITY_TARGETS})
+    set_target_properties(${t} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 6)
+  endforeach()
+endif()
 if(RIG_BUILD_TESTS)
   add_subdirectory(tests)
 endif()

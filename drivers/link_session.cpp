@@ -14,14 +14,12 @@
 namespace drivers {
 namespace {
 
-using Clock = LinkClock;
-
-LinkTime after_ms(int ms) { return Clock::now() + std::chrono::milliseconds(ms); }
+LinkTime after_ms(int ms) { return LinkClock::now() + std::chrono::milliseconds(ms); }
 
 // Milliseconds from now until t, clamped to [lo, hi] (a read timeout).
 int ms_until(LinkTime t, int lo, int hi) {
   if (t == LinkTime::max()) return hi;
-  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(t - Clock::now()).count() + 1;
+  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(t - LinkClock::now()).count() + 1;
   return static_cast<int>(std::clamp<long long>(ms, lo, hi));
 }
 
@@ -57,7 +55,7 @@ template <class OnFrame>
 Expected<void, Error> LinkSession::receive_until(LinkTime deadline, const char* doing, OnFrame&& on_frame) {
   std::vector<std::uint8_t> buf(1024);
   bool stop = false;
-  while (!stop && Clock::now() < deadline) {
+  while (!stop && LinkClock::now() < deadline) {
     const IoResult r = t_.read(buf, ms_until(deadline, 1, 1000));
     if (r.status == IoStatus::timeout) continue;
     if (r.status != IoStatus::data) return unexpected(io_failure(r, fmt::format("{} on {}", doing, t_.describe()), 0));
@@ -97,15 +95,15 @@ Expected<wire_frame, Error> LinkSession::request(const wire_frame& frame, const 
 // protocol version is the one thing worth telling.
 Expected<void, Error> LinkSession::drain_boot_noise() {
   std::vector<std::uint8_t> buf(1024);
-  const auto start = Clock::now();
+  const auto start = LinkClock::now();
   auto last_byte = start;
   std::optional<Error> fatal;
-  while (!fatal && Clock::now() - start <= std::chrono::milliseconds(opt_.boot_drain_max_ms) &&
-         Clock::now() - last_byte <= std::chrono::milliseconds(opt_.boot_quiet_ms)) {
+  while (!fatal && LinkClock::now() - start <= std::chrono::milliseconds(opt_.boot_drain_max_ms) &&
+         LinkClock::now() - last_byte <= std::chrono::milliseconds(opt_.boot_quiet_ms)) {
     const IoResult r = t_.read(buf, 10);
     if (r.status == IoStatus::timeout) continue;
     if (r.status != IoStatus::data) return unexpected(io_failure(r, "handshake on " + t_.describe(), 0));
-    last_byte = Clock::now();
+    last_byte = LinkClock::now();
     traffic_.bytes_received += r.bytes;
     decoder_.push(std::span<const std::uint8_t>(buf.data(), r.bytes), [&](int rc, wire_frame& f) {
       trace_rx(log_, rc, f);
@@ -193,10 +191,10 @@ void LinkSession::pump(StreamProtocol& proto, const ProgressFn& progress) {
   std::jthread writer([&](std::stop_token stop) {
     std::unique_lock lk(m);
     while (!stop.stop_requested()) {
-      auto tx = proto.next_transmission(Clock::now());
+      auto tx = proto.next_transmission(LinkClock::now());
       if (!tx) {
-        cv.wait_until(lk, stop, std::min(proto.next_transmission_time(), Clock::now() + std::chrono::seconds(1)),
-                      [&] { return proto.next_transmission_time() <= Clock::now(); });
+        cv.wait_until(lk, stop, std::min(proto.next_transmission_time(), LinkClock::now() + std::chrono::seconds(1)),
+                      [&] { return proto.next_transmission_time() <= LinkClock::now(); });
         continue;
       }
       lk.unlock();
@@ -205,7 +203,7 @@ void LinkSession::pump(StreamProtocol& proto, const ProgressFn& progress) {
       lk.lock();
       traffic_.bytes_sent += w.bytes;
       if (w.status == IoStatus::data)
-        proto.on_sent(*tx, Clock::now());
+        proto.on_sent(*tx, LinkClock::now());
       else
         proto.on_write_failed(*tx, w, opt_.write_timeout_ms);
     }
@@ -228,7 +226,7 @@ void LinkSession::pump(StreamProtocol& proto, const ProgressFn& progress) {
     int wait_ms = 10;
     {
       std::lock_guard lk(m);
-      proto.on_tick(Clock::now());
+      proto.on_tick(LinkClock::now());
       log_news();
       if (proto.state() != StreamState::running) break;
       wait_ms = ms_until(proto.next_deadline(), 1, 10);
@@ -242,7 +240,7 @@ void LinkSession::pump(StreamProtocol& proto, const ProgressFn& progress) {
         traffic_.bytes_received += r.bytes;
         decoder_.push(std::span<const std::uint8_t>(buf.data(), r.bytes), [&](int rc, wire_frame& f) {
           trace_rx(log_, rc, f);
-          if (rc == WIRE_OK) proto.on_frame(f, Clock::now());
+          if (rc == WIRE_OK) proto.on_frame(f, LinkClock::now());
         });
       } else if (r.status != IoStatus::timeout) {
         proto.on_read_failed(r);
@@ -262,7 +260,7 @@ Expected<LinkStats, Error> LinkSession::stream(std::span<const std::uint32_t> in
                                                                output_words.size(), input_words.size())));
   const std::uint64_t crc0 = decoder_.crc_errors(), framing0 = decoder_.framing_errors(),
                       dropped0 = decoder_.bytes_dropped();
-  StreamProtocol proto(stream_plan(), input_words, output_words.first(input_words.size()), seq_, Clock::now());
+  StreamProtocol proto(stream_plan(), input_words, output_words.first(input_words.size()), seq_, LinkClock::now());
   for (;;) {
     pump(proto, progress);
     if (proto.state() != StreamState::restart_needed) break;
@@ -270,7 +268,7 @@ Expected<LinkStats, Error> LinkSession::stream(std::span<const std::uint32_t> in
     auto rc = configure(*config_);
     if (rc) rc = reset();
     if (rc) {
-      proto.restart(Clock::now(), board_.boot_count);
+      proto.restart(LinkClock::now(), board_.boot_count);
       log_.info("reconfigured, RESET, restarting from sample 0");
     } else {
       proto.restart_failed(rc.error());
@@ -278,7 +276,7 @@ Expected<LinkStats, Error> LinkSession::stream(std::span<const std::uint32_t> in
   }
   board_.boot_count = proto.boot_count();
 
-  LinkStats st = proto.stats(Clock::now());
+  LinkStats st = proto.stats(LinkClock::now());
   st.bytes_sent += traffic_.bytes_sent;
   st.bytes_received += traffic_.bytes_received;
   st.frames_sent += traffic_.frames_sent;

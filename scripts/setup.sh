@@ -13,7 +13,7 @@ PACKAGES=(
   clang libclang-rt-14-dev
   chromium poppler-utils
   ser2net labgrid python3-pytest python3-yaml util-linux
-  libxml2-utils
+  libxml2-utils universal-ctags
 )
 
 missing=()

@@ -241,16 +241,14 @@ std::string format_root(std::complex<double> z) {
 
 }  // namespace detail
 
-using namespace detail;
-
 // ---------------------------------------------------------------------------------------------
 
-bool ar_is_stationary(std::span<const double> ar) { return step_down_ok(ar); }
+bool ar_is_stationary(std::span<const double> ar) { return detail::step_down_ok(ar); }
 
 bool ma_is_invertible(std::span<const double> ma) {
   std::vector<double> neg(ma.size());
   for (std::size_t j = 0; j < ma.size(); ++j) neg[j] = -ma[j];
-  return step_down_ok(neg);
+  return detail::step_down_ok(neg);
 }
 
 std::string ArmaFit::name() const {
@@ -261,12 +259,12 @@ std::string ArmaFit::name() const {
 
 double arma_exact_loglik(std::span<const double> x, std::span<const double> ar,
                          std::span<const double> ma, double sigma2) {
-  require_series(x, 1, "arma_exact_loglik");
+  detail::require_series(x, 1, "arma_exact_loglik");
   if (!(sigma2 > 0.0) || !std::isfinite(sigma2)) {
     throw std::invalid_argument(fmt::format("arma_exact_loglik: sigma2 {} must be positive", sigma2));
   }
-  const KalmanSums s = run_filter(x, ar, ma, nullptr);
-  if (!s.ok) return kNegInf;
+  const detail::KalmanSums s = detail::run_filter(x, ar, ma, nullptr);
+  if (!s.ok) return detail::kNegInf;
   const double dn = static_cast<double>(x.size());
   return -0.5 * dn * std::log(2.0 * std::numbers::pi) - 0.5 * (s.sum_log_f + dn * std::log(sigma2)) -
          0.5 * s.ssq / sigma2;
@@ -274,18 +272,18 @@ double arma_exact_loglik(std::span<const double> x, std::span<const double> ar,
 
 ConcentratedLoglik arma_concentrated_loglik(std::span<const double> x, std::span<const double> ar,
                                             std::span<const double> ma) {
-  require_series(x, 1, "arma_concentrated_loglik");
-  const KalmanSums s = run_filter(x, ar, ma, nullptr);
+  detail::require_series(x, 1, "arma_concentrated_loglik");
+  const detail::KalmanSums s = detail::run_filter(x, ar, ma, nullptr);
   ConcentratedLoglik out;
-  out.loglik = concentrated_from(s, x.size(), &out.sigma2);
+  out.loglik = detail::concentrated_from(s, x.size(), &out.sigma2);
   return out;
 }
 
 std::vector<double> arma_residuals(std::span<const double> x, std::span<const double> ar,
                                    std::span<const double> ma) {
-  require_series(x, 0, "arma_residuals");
+  detail::require_series(x, 0, "arma_residuals");
   std::vector<double> v(x.size(), 0.0);
-  const KalmanSums s = run_filter(x, ar, ma, v.data());
+  const detail::KalmanSums s = detail::run_filter(x, ar, ma, v.data());
   if (!s.ok && !x.empty()) throw std::invalid_argument("arma_residuals: AR part is not stationary");
   return v;
 }

@@ -25,8 +25,6 @@
 namespace rig::analysis {
 namespace {
 
-using namespace detail;
-
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kLog2PiPlus1 = 2.8378770664093453;  // ln(2 pi) + 1
 
@@ -185,13 +183,13 @@ RIG_EXACT_LANES(4)
 #undef RIG_EXACT_LANES
 
 template <int R>
-void exact_chunk(std::span<const double> y, const StateModel* models, int count, double* out) {
+void exact_chunk(std::span<const double> y, const detail::StateModel* models, int count, double* out) {
   double phi[R][kLanes], rr[R][kLanes], p[R][R][kLanes];
   bool valid[kLanes];
   for (int l = 0; l < kLanes; ++l) {
-    const StateModel& m = models[std::min(l, count - 1)];
+    const detail::StateModel& m = models[std::min(l, count - 1)];
     double pl[R][R];
-    valid[l] = stationary_covariance<R>(m, pl);
+    valid[l] = detail::stationary_covariance<R>(m, pl);
     for (int i = 0; i < R; ++i) {
       phi[i][l] = valid[l] ? m.phi[static_cast<std::size_t>(i)] : 0.0;
       rr[i][l] = valid[l] ? m.rr[static_cast<std::size_t>(i)] : (i == 0 ? 1.0 : 0.0);
@@ -218,13 +216,13 @@ class ExactBatch {
 
   std::vector<double> operator()(const std::vector<Beta>& betas) {
     std::vector<double> out(betas.size(), kInf);
-    std::vector<StateModel> models;
+    std::vector<detail::StateModel> models;
     std::vector<std::size_t> index;
     for (std::size_t i = 0; i < betas.size(); ++i) {
       const std::span<const double> ar(betas[i].data(), static_cast<std::size_t>(p_));
       const std::span<const double> ma(betas[i].data() + p_, static_cast<std::size_t>(q_));
-      if (!step_down_ok(ar)) continue;
-      models.push_back(make_state_model(ar, ma));
+      if (!detail::step_down_ok(ar)) continue;
+      models.push_back(detail::make_state_model(ar, ma));
       index.push_back(i);
     }
     for (std::size_t start = 0; start < models.size(); start += kLanes) {
@@ -234,7 +232,7 @@ class ExactBatch {
         case 1: exact_chunk<1>(y_, models.data() + start, count, f); break;
         case 2: exact_chunk<2>(y_, models.data() + start, count, f); break;
         case 3: exact_chunk<3>(y_, models.data() + start, count, f); break;
-        default: exact_chunk<kMaxState>(y_, models.data() + start, count, f); break;
+        default: exact_chunk<detail::kMaxState>(y_, models.data() + start, count, f); break;
       }
       for (int l = 0; l < count; ++l) out[index[start + static_cast<std::size_t>(l)]] = f[l];
       ++passes_;
@@ -274,7 +272,7 @@ class Whittle {
 
   double operator()(std::span<const double> ar, std::span<const double> ma) {
     ++evaluations_;
-    if (!step_down_ok(ar) || !ma_is_invertible(ma)) return kInf;
+    if (!detail::step_down_ok(ar) || !ma_is_invertible(ma)) return kInf;
     const std::size_t lags = lags_for(ma, ar.size());
     std::vector<double> inv_ar(ma.size()), inv_ma(ar.size());
     for (std::size_t j = 0; j < ma.size(); ++j) inv_ar[j] = -ma[j];
@@ -448,7 +446,7 @@ std::vector<double> ma_of(const Beta& b, int p) { return {b.begin() + p, b.end()
 
 bool admissible_beta(const Beta& b, int p) {
   const auto ar = ar_of(b, p), ma = ma_of(b, p);
-  return step_down_ok(ar) && ma_is_invertible(ma);
+  return detail::step_down_ok(ar) && ma_is_invertible(ma);
 }
 
 // 1 - max reciprocal-root modulus of either polynomial: how close to a boundary beta is.
@@ -577,17 +575,17 @@ Eigen::VectorXd u_of_beta(const Beta& b, int p) {
   Eigen::VectorXd u(p + q);
   std::array<double, 8> r{};
   const auto ar = ar_of(b, p);
-  step_down_ok(ar, r.data());
+  detail::step_down_ok(ar, r.data());
   for (int i = 0; i < p; ++i) u(i) = std::atanh(std::clamp(r[static_cast<std::size_t>(i)], -1.0 + 1e-15, 1.0 - 1e-15));
   std::vector<double> neg;
   for (double v : ma_of(b, p)) neg.push_back(-v);
   r.fill(0.0);
-  step_down_ok(neg, r.data());
+  detail::step_down_ok(neg, r.data());
   for (int j = 0; j < q; ++j) u(p + j) = std::atanh(std::clamp(r[static_cast<std::size_t>(j)], -1.0 + 1e-15, 1.0 - 1e-15));
   return u;
 }
 Beta beta_of_u(const Eigen::VectorXd& u, int p) {
-  const Coefs c = coefs_from_u(u, p, static_cast<int>(u.size()) - p);
+  const detail::Coefs c = detail::coefs_from_u(u, p, static_cast<int>(u.size()) - p);
   return to_beta(c.ar, c.ma);
 }
 
@@ -835,13 +833,13 @@ ArmaFit fit_order(Context& ctx, int p, int q, bool full = true) {
     int p, q;
     double operator()(const Eigen::VectorXd& u) const {
       std::vector<double> phi;
-      return w.profile(coefs_from_u(u, 0, q).ma, p, phi);
+      return w.profile(detail::coefs_from_u(u, 0, q).ma, p, phi);
     }
     int dim() const { return q; }
   } prof{ctx.whittle, p, q};
   auto add_candidate = [&](const Eigen::VectorXd& u_ma, const std::string& name, int iterations) {
     std::vector<double> phi;
-    const std::vector<double> ma = coefs_from_u(u_ma, 0, q).ma;
+    const std::vector<double> ma = detail::coefs_from_u(u_ma, 0, q).ma;
     const double fw = ctx.whittle.profile(ma, p, phi);
     if (std::isfinite(fw)) candidates.push_back({to_beta(phi, ma), fw, name, iterations});
   };
@@ -881,7 +879,7 @@ ArmaFit fit_order(Context& ctx, int p, int q, bool full = true) {
         if (local_min) refine(grid[static_cast<std::size_t>(q == 1 ? i : i * per_axis + j)], "profile grid");
       }
     }
-    for (const auto& st : starts) refine(u_from_coefs({}, ma_of(st.beta, p)), st.name);
+    for (const auto& st : starts) refine(detail::u_from_coefs({}, ma_of(st.beta, p)), st.name);
   }
   if (candidates.empty()) throw std::runtime_error(fmt::format("fit_arma: no start gave a finite likelihood for ({}, {})", p, q));
   std::sort(candidates.begin(), candidates.end(), [](const Candidate& a, const Candidate& b) { return a.fw < b.fw; });
@@ -1059,8 +1057,8 @@ ArmaFit finish(Context& ctx, int p, int q, const Beta& beta, const Verdict& v, c
 
   // Log-likelihood and residuals from one run of the exact filter on the caller's scale.
   fit.residuals.assign(n, 0.0);
-  const KalmanSums sums = run_filter(ctx.x, fit.ar, fit.ma, fit.residuals.data());
-  fit.loglik = concentrated_from(sums, n, &fit.sigma2);
+  const detail::KalmanSums sums = detail::run_filter(ctx.x, fit.ar, fit.ma, fit.residuals.data());
+  fit.loglik = detail::concentrated_from(sums, n, &fit.sigma2);
   const double npar = static_cast<double>(k + 1);
   fit.aic = -2.0 * fit.loglik + 2.0 * npar;
   fit.bic = -2.0 * fit.loglik + npar * std::log(static_cast<double>(n));
@@ -1095,7 +1093,7 @@ ArmaFit finish(Context& ctx, int p, int q, const Beta& beta, const Verdict& v, c
         fit.warnings.push_back(fmt::format(
             "AR root {} and MA root {} nearly cancel (distance {:.3g} < {:.3g}): the model is close "
             "to a lower order one and its coefficients are weakly identified",
-            format_root(fit.ar_roots[a]), format_root(fit.ma_roots[m]), d, opt.cancellation_distance));
+            detail::format_root(fit.ar_roots[a]), detail::format_root(fit.ma_roots[m]), d, opt.cancellation_distance));
       }
       if (d < closest) {
         closest = d;
@@ -1135,7 +1133,7 @@ ArmaFit finish(Context& ctx, int p, int q, const Beta& beta, const Verdict& v, c
   }
   for (const auto& zm : fit.ma_roots) {
     if (std::abs(zm) > 0.999) {
-      fit.warnings.push_back(fmt::format("MA root {} is at the invertibility boundary", format_root(zm)));
+      fit.warnings.push_back(fmt::format("MA root {} is at the invertibility boundary", detail::format_root(zm)));
     }
   }
   if (!fit.converged) {
@@ -1146,7 +1144,7 @@ ArmaFit finish(Context& ctx, int p, int q, const Beta& beta, const Verdict& v, c
 }
 
 Context make_context(std::span<const double> x, const FitOptions& options) {
-  require_series(x, 50, "fit_arma");
+  detail::require_series(x, 50, "fit_arma");
   if (options.max_iterations < 1) throw std::invalid_argument("fit_arma: max_iterations must be >= 1");
   const std::size_t n = x.size();
   double ms = 0.0;

@@ -29,25 +29,23 @@ std::string env(const char* name) {
 
 std::string type_name(const toml::node& n) { return toml_type_name(n); }
 
-std::size_t line_of(const toml::node& n) { return n.source().begin.line; }
-
 std::string where(const fs::path& file, const toml::node& n) { return fmt::format("{}:{}", file.string(), line_of(n)); }
 
-[[noreturn]] void fail(const fs::path& file, const toml::node& n, const std::string& key, const std::string& why) {
+[[noreturn]] void refuse(const fs::path& file, const toml::node& n, const std::string& key, const std::string& why) {
   throw InputError(file.string(), line_of(n), key, why);
 }
 
 std::string string_value(const fs::path& file, const toml::node& n, const std::string& key) {
-  if (!n.is_string()) fail(file, n, key, fmt::format("expected a string, got {}", type_name(n)));
+  if (!n.is_string()) refuse(file, n, key, fmt::format("expected a string, got {}", type_name(n)));
   const std::string v = n.as_string()->get();
-  if (v.empty()) fail(file, n, key, "must not be empty");
+  if (v.empty()) refuse(file, n, key, "must not be empty");
   return v;
 }
 
 unsigned baud_value(const fs::path& file, const toml::node& n, const std::string& key) {
-  if (!n.is_integer()) fail(file, n, key, fmt::format("expected an integer, got {}", type_name(n)));
+  if (!n.is_integer()) refuse(file, n, key, fmt::format("expected an integer, got {}", type_name(n)));
   const std::int64_t v = n.as_integer()->get();
-  if (v < 50 || v > 12000000) fail(file, n, key, fmt::format("must be a baud rate in 50..12000000, got {}", v));
+  if (v < 50 || v > 12000000) refuse(file, n, key, fmt::format("must be a baud rate in 50..12000000, got {}", v));
   return static_cast<unsigned>(v);
 }
 
@@ -105,15 +103,15 @@ LabConfig parse_lab_config(const std::string& text, const fs::path& file) {
   for (const auto& [k, node] : root) {
     const std::string key(k.str());
     if (!kTop.count(key))
-      fail(file, node, key, "unknown key (expected database, port, baud, operator, station or [ports.NAME])");
+      refuse(file, node, key, "unknown key (expected database, port, baud, operator, station or [ports.NAME])");
     if (key == "ports") {
-      if (!node.is_table()) fail(file, node, key, fmt::format("expected a table of named ports, got {}", type_name(node)));
+      if (!node.is_table()) refuse(file, node, key, fmt::format("expected a table of named ports, got {}", type_name(node)));
       for (const auto& [pk, pnode] : *node.as_table()) {
         const std::string name(pk.str());
         const std::string qualified = "ports." + name;
-        if (!pnode.is_table()) fail(file, pnode, qualified, fmt::format("expected a table, got {}", type_name(pnode)));
+        if (!pnode.is_table()) refuse(file, pnode, qualified, fmt::format("expected a table, got {}", type_name(pnode)));
         if (!is_port_name(name) || looks_like_port(name))
-          fail(file, pnode, qualified, "a port name is letters, digits, '-', '_' and '.' (and no port string itself)");
+          refuse(file, pnode, qualified, "a port name is letters, digits, '-', '_' and '.' (and no port string itself)");
         NamedPort np;
         np.name = name;
         np.source = where(file, pnode);
@@ -126,12 +124,12 @@ LabConfig parse_lab_config(const std::string& text, const fs::path& file) {
           } else if (field == "baud") {
             np.baud = baud_value(file, fnode, qualified + ".baud");
           } else {
-            fail(file, fnode, qualified + "." + field, "unknown key (expected port or baud)");
+            refuse(file, fnode, qualified + "." + field, "unknown key (expected port or baud)");
           }
         }
-        if (!has_port) fail(file, pnode, qualified + ".port", "missing: the port this name stands for");
+        if (!has_port) refuse(file, pnode, qualified + ".port", "missing: the port this name stands for");
         if (!looks_like_port(np.port))
-          fail(file, pnode, qualified + ".port", fmt::format("'{}' is no port (expected {})", np.port, drivers::port_forms_list()));
+          refuse(file, pnode, qualified + ".port", fmt::format("'{}' is no port (expected {})", np.port, drivers::port_forms_list()));
         c.ports.push_back(std::move(np));
       }
     } else if (key == "baud") {

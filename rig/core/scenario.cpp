@@ -29,8 +29,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::size_t line_of(const toml::node& node) { return node.source().begin.line; }
-
 // Reads keys of one TOML table, checking types; remembers which keys were consumed so the rest
 // can be reported as unknown.
 class TableReader {

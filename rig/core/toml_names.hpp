@@ -1,8 +1,9 @@
 // What the TOML readers of rig/core (scenario.cpp, lab_config.cpp) say a node is in an error
-// ("expected an integer, got a string"). Needs toml++, which rig_core links privately: include it
+// ("expected an integer, got a string") and the line they name. Needs toml++, which rig_core links privately: include it
 // from rig/core's .cpp files only.
 #pragma once
 
+#include <cstddef>
 #include <string>
 
 #include <toml++/toml.h>
@@ -20,5 +21,7 @@ inline std::string toml_type_name(const toml::node& n) {
     default: return "a date/time";
   }
 }
+
+inline std::size_t line_of(const toml::node& n) { return n.source().begin.line; }
 
 }  // namespace rig::core
