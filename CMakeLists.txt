@@ -55,6 +55,16 @@ endif()
 # Boost 1.74 enables co_await for clang only with the Coroutines TS (<experimental/coroutine>, libc++);
 # clang 14 has C++20 coroutines with libstdc++'s <coroutine>, which Asio then finds by itself.
 add_compile_definitions($<$<COMPILE_LANG_AND_ID:CXX,Clang>:BOOST_ASIO_HAS_CO_AWAIT=1>)
+# Linking with lld where the compiler can (build time: the ASan `rig` links in 0.5 s instead of
+# 2.1 s with GNU ld; 100-odd test executables link in both builds). RIG_LLD=OFF keeps the default.
+option(RIG_LLD "Link with lld when available" ON)
+if(RIG_LLD)
+  include(CheckLinkerFlag)
+  check_linker_flag(CXX -fuse-ld=lld RIG_HAVE_LLD)
+  if(RIG_HAVE_LLD)
+    add_link_options(-fuse-ld=lld)
+  endif()
+endif()
 # The host must compute what the target computes: no reassociation, no FMA contraction.
 add_compile_options(-fno-fast-math $<$<COMPILE_LANGUAGE:C,CXX>:-ffp-contract=off>)
 

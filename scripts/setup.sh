@@ -10,7 +10,7 @@ PACKAGES=(
   libsqlite3-dev sqlite3 libssl-dev zlib1g-dev
   libtomlplusplus-dev libcli11-dev nlohmann-json3-dev libfmt-dev libspdlog-dev
   libfftw3-dev
-  clang libclang-rt-14-dev
+  clang libclang-rt-14-dev lld
   chromium poppler-utils
   ser2net labgrid python3-pytest python3-yaml util-linux
   libxml2-utils universal-ctags

@@ -11,7 +11,13 @@ foreach(src ${RIG_WIRE_TESTS})
 endforeach()
 
 # ---- libFuzzer: the normal build uses g++, so the fuzzer is compiled by clang directly ----
+# With its own flags (ASan+UBSan+fuzzer) in whichever build: the RIG_SANITIZE build would compile
+# and run the identical binary on the identical seed corpus for another 20 s, so, like the fuzz
+# targets of tests/fuzz, it is built and run by the normal build only.
 find_program(RIG_CLANG NAMES clang-14 clang)
+if(RIG_SANITIZE)
+  set(RIG_CLANG OFF)
+endif()
 set(RIG_WIRE_FUZZ_OK OFF)
 if(RIG_CLANG)
   # libFuzzer needs clang's runtime (libclang-rt-*-dev): probe once at configure time.
@@ -50,7 +56,7 @@ if(RIG_WIRE_FUZZ_OK)
   # COST: the longest tests start first (a fresh build has no CTest timing data to order by).
   set_tests_properties(wire_fuzz_bounded PROPERTIES FIXTURES_REQUIRED wire_fuzz_corpus TIMEOUT 120 COST 20)
 else()
-  message(STATUS "wire: clang with libFuzzer runtime not found: fuzz_wire_decoder and wire_fuzz_bounded skipped")
+  message(STATUS "wire: fuzz_wire_decoder and wire_fuzz_bounded: built by the normal build only, and only where clang has the libFuzzer runtime")
 endif()
 
 # The same code under dsp_types.h's C3x type model (bytes in words wider than 8 bits).
