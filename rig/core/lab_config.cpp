@@ -27,8 +27,6 @@ std::string env(const char* name) {
   return v ? v : "";
 }
 
-std::string type_name(const toml::node& n) { return toml_type_name(n); }
-
 std::string where(const fs::path& file, const toml::node& n) { return fmt::format("{}:{}", file.string(), line_of(n)); }
 
 [[noreturn]] void refuse(const fs::path& file, const toml::node& n, const std::string& key, const std::string& why) {
@@ -36,14 +34,14 @@ std::string where(const fs::path& file, const toml::node& n) { return fmt::forma
 }
 
 std::string string_value(const fs::path& file, const toml::node& n, const std::string& key) {
-  if (!n.is_string()) refuse(file, n, key, fmt::format("expected a string, got {}", type_name(n)));
+  if (!n.is_string()) refuse(file, n, key, fmt::format("expected a string, got {}", toml_type_name(n)));
   const std::string v = n.as_string()->get();
   if (v.empty()) refuse(file, n, key, "must not be empty");
   return v;
 }
 
 unsigned baud_value(const fs::path& file, const toml::node& n, const std::string& key) {
-  if (!n.is_integer()) refuse(file, n, key, fmt::format("expected an integer, got {}", type_name(n)));
+  if (!n.is_integer()) refuse(file, n, key, fmt::format("expected an integer, got {}", toml_type_name(n)));
   const std::int64_t v = n.as_integer()->get();
   if (v < 50 || v > 12000000) refuse(file, n, key, fmt::format("must be a baud rate in 50..12000000, got {}", v));
   return static_cast<unsigned>(v);
@@ -105,11 +103,11 @@ LabConfig parse_lab_config(const std::string& text, const fs::path& file) {
     if (!kTop.count(key))
       refuse(file, node, key, "unknown key (expected database, port, baud, operator, station or [ports.NAME])");
     if (key == "ports") {
-      if (!node.is_table()) refuse(file, node, key, fmt::format("expected a table of named ports, got {}", type_name(node)));
+      if (!node.is_table()) refuse(file, node, key, fmt::format("expected a table of named ports, got {}", toml_type_name(node)));
       for (const auto& [pk, pnode] : *node.as_table()) {
         const std::string name(pk.str());
         const std::string qualified = "ports." + name;
-        if (!pnode.is_table()) refuse(file, pnode, qualified, fmt::format("expected a table, got {}", type_name(pnode)));
+        if (!pnode.is_table()) refuse(file, pnode, qualified, fmt::format("expected a table, got {}", toml_type_name(pnode)));
         if (!is_port_name(name) || looks_like_port(name))
           refuse(file, pnode, qualified, "a port name is letters, digits, '-', '_' and '.' (and no port string itself)");
         NamedPort np;

@@ -53,14 +53,14 @@ class TableReader {
   std::optional<std::string> string(const std::string& key) {
     const toml::node* n = find(key);
     if (!n) return std::nullopt;
-    if (!n->is_string()) fail(n, key, fmt::format("expected a string, got {}", type_name(*n)));
+    if (!n->is_string()) fail(n, key, fmt::format("expected a string, got {}", toml_type_name(*n)));
     return n->as_string()->get();
   }
   std::optional<double> number(const std::string& key) {
     const toml::node* n = find(key);
     if (!n) return std::nullopt;
     if (n->is_integer()) return static_cast<double>(n->as_integer()->get());
-    if (!n->is_floating_point()) fail(n, key, fmt::format("expected a number, got {}", type_name(*n)));
+    if (!n->is_floating_point()) fail(n, key, fmt::format("expected a number, got {}", toml_type_name(*n)));
     double v = n->as_floating_point()->get();
     if (!std::isfinite(v)) fail(n, key, "expected a finite number");
     return v;
@@ -68,25 +68,25 @@ class TableReader {
   std::optional<std::int64_t> integer(const std::string& key) {
     const toml::node* n = find(key);
     if (!n) return std::nullopt;
-    if (!n->is_integer()) fail(n, key, fmt::format("expected an integer, got {}", type_name(*n)));
+    if (!n->is_integer()) fail(n, key, fmt::format("expected an integer, got {}", toml_type_name(*n)));
     return n->as_integer()->get();
   }
   std::optional<bool> boolean(const std::string& key) {
     const toml::node* n = find(key);
     if (!n) return std::nullopt;
-    if (!n->is_boolean()) fail(n, key, fmt::format("expected true or false, got {}", type_name(*n)));
+    if (!n->is_boolean()) fail(n, key, fmt::format("expected true or false, got {}", toml_type_name(*n)));
     return n->as_boolean()->get();
   }
   const toml::table* table(const std::string& key) {
     const toml::node* n = find(key);
     if (!n) return nullptr;
-    if (!n->is_table()) fail(n, key, fmt::format("expected a table, got {}", type_name(*n)));
+    if (!n->is_table()) fail(n, key, fmt::format("expected a table, got {}", toml_type_name(*n)));
     return n->as_table();
   }
   const toml::array* array(const std::string& key) {
     const toml::node* n = find(key);
     if (!n) return nullptr;
-    if (!n->is_array()) fail(n, key, fmt::format("expected an array, got {}", type_name(*n)));
+    if (!n->is_array()) fail(n, key, fmt::format("expected an array, got {}", toml_type_name(*n)));
     return n->as_array();
   }
 
@@ -153,7 +153,6 @@ class TableReader {
   }
 
  private:
-  static std::string type_name(const toml::node& n) { return toml_type_name(n); }
   const toml::table& table_;
   std::string path_;
   fs::path file_;
