@@ -25,6 +25,7 @@
 #include <nlohmann/json.hpp>
 
 #include "../common/cli_support.hpp"
+#include "../common/shared_record.hpp"
 #include "drivers/port_lock.hpp"
 #include "rig/db/results_db.hpp"
 
@@ -510,9 +511,9 @@ TEST_F(LabCli, FoldersRecurseSortedSuitesListScenariosAndEachRunsOnce) {
   EXPECT_NE(l.out.find("broken.suite:2: set/missing.toml: no such scenario file, suite or folder"), std::string::npos)
       << l.out;
   // The shipped nightly set is a suite, no symlinks.
-  // (replay-static's record is $SHARED/, ../shared beside the checkout)
-  l = run(rig_plain(std::string("run ") + RIG_SOURCE_DIR + "/scenarios/nightly --list --shared " + RIG_SOURCE_DIR +
-                    "/../shared"));
+  // (replay-static's record is $SHARED/, ../shared beside the checkout: tests/common/shared_record.hpp)
+  const fs::path shared = test_common::shared_dir_for_loading(RIG_SHARED_DIR, dir_);
+  l = run(rig_plain(std::string("run ") + RIG_SOURCE_DIR + "/scenarios/nightly --list --shared " + shared.string()));
   EXPECT_EQ(l.code, 0) << l.out;
   EXPECT_NE(l.out.find("8 scenario(s); nothing was run"), std::string::npos) << l.out;
   for (const char* name : {"paper", "paper-exact", "rate-fidelity", "soak", "link-faults", "replay-static", "filter-100hz",

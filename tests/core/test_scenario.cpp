@@ -11,6 +11,7 @@
 #include "rig/core/metric_registry.hpp"
 #include "rig/core/scenario.hpp"
 #include "rig/support/errors.hpp"
+#include "../common/shared_record.hpp"
 
 namespace fs = std::filesystem;
 using rig::core::parse_scenario;
@@ -53,10 +54,13 @@ std::string with(const std::string& before, const std::string& after) {
 
 TEST(Scenario, ShippedScenariosAllLoad) {
   int count = 0;
+  // $SHARED/ (replay-static's record) is ../shared from the checkout, as for `rig run` there
+  // (tests/common/shared_record.hpp: a stand-in where a clone has none).
+  const fs::path scratch = fs::temp_directory_path() / ("rig-shipped-" + std::to_string(::getpid()));
+  const fs::path shared = test_common::shared_dir_for_loading(RIG_SHARED_DIR, scratch);
   for (const auto& e : fs::directory_iterator(fs::path(RIG_SOURCE_DIR) / "scenarios")) {
     if (e.path().extension() != ".toml") continue;
-    // $SHARED/ (replay-static's record) is ../shared from the checkout, as for `rig run` there.
-    Scenario s = rig::core::load_scenario(e.path(), fs::path(RIG_SOURCE_DIR) / "../shared");
+    Scenario s = rig::core::load_scenario(e.path(), shared);
     EXPECT_EQ(s.name, e.path().stem().string());
     EXPECT_FALSE(s.acceptance.empty());
     EXPECT_EQ(s.sha256.size(), 64u);
@@ -79,6 +83,7 @@ TEST(Scenario, ShippedScenariosAllLoad) {
     ++acceptance;
   }
   EXPECT_EQ(acceptance, 2);
+  fs::remove_all(scratch);
 }
 
 TEST(Scenario, PaperScenarioStatesThePapersCriteria) {
