@@ -470,6 +470,7 @@ void StreamProtocol::on_filtered(const wire_frame& f, const TxRecord* rec, LinkT
     ++stats_.duplicates;
   } else {
     batches_[batch].state = Batch::done;
+    batches_[batch].cycles = m.cycles;
     std::copy_n(m.words, m.count, out_.begin() + static_cast<std::ptrdiff_t>(m.first_index));
     stats_.samples += m.count;
     cycles_sum_ += m.cycles;
@@ -546,6 +547,8 @@ LinkStats StreamProtocol::stats(LinkTime now) const {
   LinkStats s = stats_;
   s.samples_done = samples_done();
   s.board_cycles_per_batch_mean = cycles_n_ ? static_cast<double>(cycles_sum_) / static_cast<double>(cycles_n_) : 0;
+  s.batch_cycles.resize(batches_.size());
+  for (std::size_t i = 0; i < batches_.size(); ++i) s.batch_cycles[i] = batches_[i].cycles;
   s.rtt_count = rtts_.size();
   s.rtt_median_ms = percentile(rtts_, 0.5);
   s.rtt_p99_ms = percentile(rtts_, 0.99);

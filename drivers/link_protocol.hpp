@@ -49,6 +49,10 @@ struct LinkStats {
   double board_cycles_per_batch_mean = 0;
   std::uint32_t board_cycles_per_batch_max = 0;
   std::uint32_t board_numeric_flags = 0;  // ERROR NUMERIC latched during the run (0 = none)
+  // FILTERED `cycles` of every batch of the run's last attempt, by batch (first_index / batch):
+  // what the board claims each batch cost, for the host's plausibility check against its model
+  // (rig's cycles_below_floor). Not in to_json (one entry a batch).
+  std::vector<std::uint32_t> batch_cycles;
   unsigned batch_samples = 0, window_frames = 0;
   // Pacing (SessionOptions::pacing_samples_per_s; all 0 when unpaced). A batch is due at
   // first_index / rate after the (re)start; its lateness is when its first FILTERED arrived minus
@@ -228,6 +232,7 @@ class StreamProtocol {
     int sends = 0;
     std::uint64_t last_txn = 0;
     LinkTime sent{};
+    std::uint32_t cycles = 0;  // FILTERED cycles of the reply that delivered it
   };
   struct TxRecord {
     std::size_t batch;

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <limits>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -54,6 +55,7 @@ struct RunOpts {
   std::string operator_name, station, dut;
   std::string regex, repeat;
   unsigned jobs = 1;
+  std::optional<std::uint64_t> seed;  // --seed: every run's seed (a run's stored seed reproduces it)
   bool json = false, list = false, stop_on_failure = false;
   // --record/--column/--rate/--samples (issue #11): a replay scenario's [source] from the command line.
   std::string record, column;
@@ -261,6 +263,10 @@ nlohmann::json outcome_json(const RunOutcome& oc) {
   }
   j["file"] = oc.file.string();
   j["repetition"] = oc.repetition;
+  j["seed"] = oc.seed;
+  j["seed_source"] = oc.seed_source;
+  j["exam"] = nlohmann::json::object();
+  for (const auto& [key, value] : oc.exam) j["exam"][key] = value;
   j["duration_s"] = oc.duration_s;
   nlohmann::json phases = nlohmann::json::object(), cpu = nlohmann::json::object();
   for (const auto& p : oc.phase_times) {
@@ -326,6 +332,9 @@ int run_command(RunOpts o) {
   rig::core::RunOptions ro;
   if (settings.port) ro.port = settings.port->value;
   ro.baud = settings.baud;
+  ro.seed = o.seed;
+  ro.board_clock_hz = settings.board_clock_hz;
+  ro.board_clock_source = settings.board_clock_source;
   ro.db_path = settings.database.value;
   ro.identity = {settings.operator_name.value, settings.operator_name.source, settings.dut.value, settings.station.value};
   ro.rig_version = RIG_VERSION_STRING;
@@ -532,6 +541,10 @@ const bool registered = rig::cli::register_command(
        sub.add_option("--emulator", o->emulator, "vc33-emu executable (default: $RIG_EMULATOR, else next to rig)");
        sub.add_option("--shared", o->shared_dir, "Folder that $SHARED/ in replay paths means (default ../shared)");
        // A replay scenario's record from the command line (refused for a synthesized scenario).
+       sub.add_option("--seed", o->seed,
+                      "Seed of every run (synthesis and [exam] draws; default: the scenario's seed, else a fresh one "
+                      "per run, printed and stored): a run's stored seed reproduces its words exactly")
+           ->check(CLI::Range(std::uint64_t{0}, std::numeric_limits<std::uint64_t>::max()));
        sub.add_option("--record", o->record, "Replay this record instead of the scenario's [source] file (relative to "
                                              "the current directory)");
        sub.add_option("--column", o->column, "CSV value column of the record: header name or 0-based index");

@@ -40,6 +40,14 @@ std::string string_value(const fs::path& file, const toml::node& n, const std::s
   return v;
 }
 
+// The board's CPU clock as the bench knows it (its crystal): Hz, > 0 and at most 1 THz.
+double clock_value(const fs::path& file, const toml::node& n, const std::string& key) {
+  if (!n.is_integer() && !n.is_floating_point()) refuse(file, n, key, fmt::format("expected a number of Hz, got {}", toml_type_name(n)));
+  const double v = n.is_integer() ? static_cast<double>(n.as_integer()->get()) : n.as_floating_point()->get();
+  if (!(v > 0) || v > 1e12) refuse(file, n, key, fmt::format("must be a clock in Hz, > 0 and <= 1e12, got {}", v));
+  return v;
+}
+
 unsigned baud_value(const fs::path& file, const toml::node& n, const std::string& key) {
   if (!n.is_integer()) refuse(file, n, key, fmt::format("expected an integer, got {}", toml_type_name(n)));
   const std::int64_t v = n.as_integer()->get();
@@ -97,11 +105,11 @@ LabConfig parse_lab_config(const std::string& text, const fs::path& file) {
   }
   LabConfig c;
   c.file = file;
-  static const std::set<std::string> kTop = {"database", "port", "baud", "operator", "station", "ports"};
+  static const std::set<std::string> kTop = {"database", "port", "baud", "board_clock_hz", "operator", "station", "ports"};
   for (const auto& [k, node] : root) {
     const std::string key(k.str());
     if (!kTop.count(key))
-      refuse(file, node, key, "unknown key (expected database, port, baud, operator, station or [ports.NAME])");
+      refuse(file, node, key, "unknown key (expected database, port, baud, board_clock_hz, operator, station or [ports.NAME])");
     if (key == "ports") {
       if (!node.is_table()) refuse(file, node, key, fmt::format("expected a table of named ports, got {}", toml_type_name(node)));
       for (const auto& [pk, pnode] : *node.as_table()) {
@@ -121,8 +129,10 @@ LabConfig parse_lab_config(const std::string& text, const fs::path& file) {
             has_port = true;
           } else if (field == "baud") {
             np.baud = baud_value(file, fnode, qualified + ".baud");
+          } else if (field == "board_clock_hz") {
+            np.board_clock_hz = clock_value(file, fnode, qualified + ".board_clock_hz");
           } else {
-            refuse(file, fnode, qualified + "." + field, "unknown key (expected port or baud)");
+            refuse(file, fnode, qualified + "." + field, "unknown key (expected port, baud or board_clock_hz)");
           }
         }
         if (!has_port) refuse(file, pnode, qualified + ".port", "missing: the port this name stands for");
@@ -133,6 +143,9 @@ LabConfig parse_lab_config(const std::string& text, const fs::path& file) {
     } else if (key == "baud") {
       c.baud = baud_value(file, node, key);
       c.baud_source = where(file, node);
+    } else if (key == "board_clock_hz") {
+      c.board_clock_hz = clock_value(file, node, key);
+      c.board_clock_source = where(file, node);
     } else {
       Sourced v{string_value(file, node, key), where(file, node)};
       if (key == "database") c.database = v;
@@ -210,6 +223,14 @@ LabSettings resolve_lab_settings(const LabConfig& config, const SettingFlags& fl
       s.baud = named->baud;
       s.baud_source = named->source + " [ports." + named->name + "]";
     }
+    if (named->board_clock_hz) {
+      s.board_clock_hz = named->board_clock_hz;
+      s.board_clock_source = named->source + " [ports." + named->name + "]";
+    }
+  }
+  if (!s.board_clock_hz && config.board_clock_hz) {
+    s.board_clock_hz = config.board_clock_hz;
+    s.board_clock_source = config.board_clock_source;
   }
   if (!s.baud && config.baud) {
     s.baud = config.baud;

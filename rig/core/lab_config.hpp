@@ -5,11 +5,14 @@
 //   keys     database = "/srv/rig/results.sqlite"   default --db
 //            port     = "bench3"                    default --port (a name below, or a port)
 //            baud     = 115200                      the line's baud for serial and rfc2217 ports
+//            board_clock_hz = 150e6                 the board's CPU clock as the bench knows it: HELLO's
+//                                                   must agree, and the CPU budget is computed from it
 //            operator = "alice"                     default --operator
 //            station  = "lab-a/bench-3"             default --station
 //            [ports.bench3]                         a named port: --port bench3
 //            port = "rfc2217://lab-host-3:3001"     ... resolves to this
 //            baud = 115200                          ... with this baud
+//            board_clock_hz = 150e6                 ... the board on it has this clock
 //   env      RIG_DB (database), RIG_PORT (port)
 //
 // Precedence: flag > environment > file > default. Loading is strict: an unknown key or a value
@@ -33,6 +36,7 @@ struct NamedPort {
   std::string name;
   std::string port;               // what it resolves to
   std::optional<unsigned> baud;
+  std::optional<double> board_clock_hz;
   std::string source;             // FILE:LINE of its table
 };
 
@@ -42,6 +46,8 @@ struct LabConfig {
   std::optional<Sourced> database, port, operator_name, station;
   std::optional<unsigned> baud;
   std::string baud_source;
+  std::optional<double> board_clock_hz;
+  std::string board_clock_source;
   std::vector<NamedPort> ports;               // in the file's order
   const NamedPort* find_port(const std::string& name) const;
 };
@@ -64,6 +70,8 @@ struct LabSettings {
   std::string port_name;            // the [ports] name it resolved from, if any
   std::optional<unsigned> baud;     // named port's, else the file's
   std::string baud_source;
+  std::optional<double> board_clock_hz;  // named port's, else the file's
+  std::string board_clock_source;
   Sourced operator_name;            // default $USER, else the account's name
   Sourced station;                  // empty when none
   Sourced dut;                      // --dut only; empty when none

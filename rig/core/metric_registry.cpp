@@ -72,6 +72,9 @@ std::vector<MetricDef> build_registry() {
        {{"calibration_bias_error_max", B::upper}}, 0.1, true, Needs::truth});
   add({"trend_degree", G::model, U::one, S::calibration, "degree of the polynomial trend removed",
        "sequential F-test (docs/analysis.md); detail: coefficients (u, u/s, u/s^2), method", {}});
+  add({"exam_seed", G::model, U::one, S::design, "the run's seed: synthesis and [exam] draws",
+       "the scenario's fixed seed, `rig run --seed`, or drawn per run; detail `exact` (the integer), `source`, "
+       "`drawn` (each [exam] value); `rig run --seed N` reproduces the run's words", {}});
   add({"filter_q", G::model, U::signal_squared, S::calibration, "Q (= sigma_a^2) the filter was configured with",
        "the scenario's rule: the model's innovation variance or a stated value; detail: the model", {}});
   add({"filter_r", G::model, U::signal_squared, S::calibration, "R the filter was configured with",
@@ -108,6 +111,20 @@ std::vector<MetricDef> build_registry() {
   // Measured on the board's response = output - (the configured bias and trend); the expectation
   // is the closed form of the design the board was configured with (kf_response.hpp). Methods and
   // accuracy: docs/filter.md, "Dynamic response".
+  add({"fault_flags_disagreement", G::conformance, U::bitmask, S::whole,
+       "fault bits where the board and its bit-exact model disagree: a fault the model latched that the board hides, "
+       "or one the board reports that the model never latched",
+       "(ERROR NUMERIC during the stream OR STATUS fault_flags at its end) XOR `modelled_fault_flags`; detail "
+       "`hidden`, `unexplained`", {{"fault_flags_disagreement_equals", B::equal}}, 0.0});
+  add({"board_arithmetic_mismatch", G::conformance, U::one, S::stream,
+       "1 when the board's HELLO float_format is not the arithmetic the scenario accepts, else 0",
+       "HELLO float_format against `[board] arithmetic`; the host's models are always the stated arithmetic's",
+       {}, 0.0, true, Needs::nothing, "[board] arithmetic"});
+  add({"board_id_mismatch", G::conformance, U::one, S::stream, "1 when HELLO board_id is not the stated one, else 0",
+       "HELLO board_id against `[board] board_id`", {}, 0.0, true, Needs::nothing, "[board] board_id"});
+  add({"firmware_below_minimum", G::conformance, U::one, S::stream,
+       "1 when HELLO fw_version is below the stated minimum, else 0", "HELLO fw_version against `[board] firmware_min`",
+       {}, 0.0, true, Needs::nothing, "[board] firmware_min"});
   add({"dc_gain", G::dynamics, U::one, S::signal,
        "DC gain: the board's mean response to a constant rate over that rate",
        "mean of the response over the constant segment's settled window / `constant_rate` "
@@ -182,8 +199,24 @@ std::vector<MetricDef> build_registry() {
        {{"cpu_budget_fraction_max", B::upper}}, 0.1});
   add({"cpu_budget_fraction_worst", G::health, U::one, S::stream, "as `cpu_budget_fraction`, for the worst batch",
        "cycles_per_sample_worst x rate_hz / (cpu_hz / 2)", {{"cpu_budget_fraction_worst_max", B::upper}}, 0.1});
-  add({"board_resets", G::health, U::resets, S::stream, "times the board rebooted during the stream",
-       "boot_count changes seen by the link; each is repaired by reconfiguring and restarting from sample 0, at most "
+  add({"board_clock_error", G::health, U::one, S::stream,
+       "relative difference between the CPU clock the board reports and the one the bench states",
+       "abs(HELLO cpu_hz - stated) / stated, stated by `[board] clock_hz` or rig.toml `board_clock_hz`; the criterion "
+       "is <= `[board] clock_tolerance` (default 1e-3), and the CPU budget is then computed from the stated clock",
+       {}, 0.0, true, Needs::nothing, "[board] clock_hz"});
+  add({"cycles_below_floor", G::health, U::frames, S::stream,
+       "batches whose reported cycle count is below what their arithmetic needs (0 included): implausible",
+       "FILTERED cycles < ceil(modelled C3x cycles of the batch / 2): the cycle model counts a straight-line routine "
+       "without parallel instructions, and no routine does the same arithmetic in under half of it (two operations a "
+       "cycle at best); C3x arithmetic only; detail `first`", {{"cycles_below_floor_max", B::upper}}, 0.0});
+  add({"end_state_mismatch", G::health, U::events, S::stream,
+       "fields of the STATUS after the stream that are not what a correct board holds",
+       "state READY (FAULT exactly when the model latched a fault), next_index = samples sent (mod 2^32), boot_count "
+       "= HELLO's before the stream, fault_flags = `modelled_fault_flags`; detail `wrong`",
+       {{"end_state_mismatch_max", B::upper}}, 0.0});
+  add({"board_resets", G::health, U::resets, S::stream, "times the board rebooted during the stream or after its last reply",
+       "boot_count changes seen by the link, plus one when the STATUS after the stream carries another boot_count; "
+       "each during the stream is repaired by reconfiguring and restarting from sample 0, at most "
        "twice; a third ends the capture there and every sample figure is then not measured",
        {{"board_resets_max", B::upper}}, 0.0});
   add({"numeric_fault_flags", G::health, U::bitmask, S::stream,
@@ -368,6 +401,7 @@ std::string metrics_markdown() {
       const char* how = k.bound == Bound::lower ? ">=" : k.bound == Bound::upper ? "<=" : "==";
       keys += fmt::format("{}`{}` ({})", keys.empty() ? "" : ", ", k.key, how);
     }
+    if (!m.pinned_by.empty()) keys = fmt::format("`{}` (states it)", m.pinned_by);
     if (keys.empty()) keys = "informational";
     else if (m.marginal_fraction > 0) keys += fmt::format("; marginal within {:g} %", 100 * m.marginal_fraction);
     o += fmt::format("| `{}` | {} | {} | {} | {} | {}; {} |\n", m.name, to_string(m.group), unit, to_string(m.segment),

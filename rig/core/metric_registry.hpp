@@ -84,7 +84,10 @@ struct MetricDef {
   double marginal_fraction = 0.0;
   bool limit_non_negative = true;  // the scenario's limit must be >= 0
   Needs needs = Needs::nothing;
-  bool judged() const noexcept { return !keys.empty(); }
+  // A metric a scenario judges by stating a fact rather than a limit: "[board] arithmetic" (the
+  // criterion is "board.arithmetic", the metric must be 0). Empty for the others.
+  std::string_view pinned_by = {};
+  bool judged() const noexcept { return !keys.empty() || !pinned_by.empty(); }
 };
 
 const std::vector<MetricDef>& metric_registry();

@@ -114,6 +114,7 @@ BoardLink connect_phase(const Scenario& sc, const Plan& plan, const ConnectOptio
 Capture stream_phase(BoardLink& link, const Plan& plan, const drivers::ProgressFn& progress) {
   Capture cap;
   cap.output_words.assign(plan.input_words.size(), 0);
+  cap.boot_count_at_start = link.session->board().boot_count;
   // The one call of LinkSession::stream(). On failure the Error carries the statistics so far:
   // the valid output prefix (samples_done) and the events.
   auto streamed = link.session->stream(plan.input_words, cap.output_words, progress);
@@ -133,9 +134,11 @@ Capture stream_phase(BoardLink& link, const Plan& plan, const drivers::ProgressF
   } else {
     // The latched fault bits as the board holds them at the end (ERROR NUMERIC reports only the
     // first latch of a run).
+    cap.boot_count_before_status = link.session->board().boot_count;
     auto status = link.session->status();
     if (!status) fail(Phase::stream, "STATUS after the stream", status.error());
     cap.end_fault_flags = status.value().fault_flags;
+    cap.end_status = status.value();
   }
   cap.link_json = cap.stats.to_json();
   if (link.faults)

@@ -141,11 +141,14 @@ void score_conformance(const ScoreInput& in, const Series& s, MetricSheet& sheet
              {"mean_ulp", ulp_count ? static_cast<double>(ulp_sum / static_cast<long double>(ulp_count)) : NAN},
              {"ulp", "single precision: 2^(floor(log2|reference|) - 23)"}});
 
-  const drivers::FloatFormat format = in.board.float_format;
+  // The model is the arithmetic the scenario accepts ([board] arithmetic), never the one the board
+  // claims: an IEEE board is not compared with an IEEE model by a C3x acceptance. Without one, the
+  // board's word.
+  const drivers::FloatFormat format = in.scenario.board.arithmetic.value_or(in.board.float_format);
   if (format != drivers::FloatFormat::c3x && format != drivers::FloatFormat::ieee32) {
     const std::string why = "no bit-exact model of a double board";
-    sheet.not_measured("modelled_mismatch", why);
-    sheet.not_measured("convergence_samples", why);
+    for (const char* m : {"modelled_mismatch", "convergence_samples", "fault_flags_disagreement", "cycles_below_floor"})
+      sheet.not_measured(m, why);
     return;
   }
   dsp::filter::ModelledFilter modelled(in.plan.design.config, format == drivers::FloatFormat::c3x ? dsp::filter::Arithmetic::c3x
@@ -156,8 +159,13 @@ void score_conformance(const ScoreInput& in, const Series& s, MetricSheet& sheet
   std::size_t last_outside = std::numeric_limits<std::size_t>::max();  // last sample whose gain is out of tolerance
   bool fixed = false;
   double deviation_now = 0.0;
+  // The model's C3x cycles of each batch as the link cut the stream (the cycle floor below).
+  const std::size_t batch = in.capture.stats.batch_samples;
+  const bool count_cycles = format == drivers::FloatFormat::c3x && batch > 0;
+  std::vector<std::uint64_t> batch_model_cycles(count_cycles ? (words.size() + batch - 1) / batch : 0);
   for (std::size_t k = 0; k < words.size(); ++k) {
     if (modelled.step(words[k]) != board[k] && mismatches++ == 0) first_mismatch = k;
+    if (count_cycles) batch_model_cycles[k / batch] += modelled.last_cycles();
     if (fixed) continue;  // the covariance recursion reached its fixed point: the gain no longer changes
     const kf_snapshot snap = modelled.snapshot();
     deviation_now = 0.0;
@@ -168,6 +176,39 @@ void score_conformance(const ScoreInput& in, const Series& s, MetricSheet& sheet
   sheet.add("modelled_mismatch", static_cast<double>(mismatches),
             mismatches ? nlohmann::json{{"first_index", first_mismatch}} : nlohmann::json(nullptr));
   sheet.add("modelled_fault_flags", static_cast<double>(modelled.faults()), {{"bits", fault_bit_names(modelled.faults())}});
+  // The board's fault bits against the model's, both ways: a fault the model latched and the
+  // board hides, or one the board reports that the model never latched.
+  {
+    const std::uint32_t reported = in.capture.stats.board_numeric_flags | in.capture.end_fault_flags.value_or(0);
+    const std::uint32_t disagree = reported ^ modelled.faults();
+    sheet.add("fault_flags_disagreement", static_cast<double>(disagree),
+              {{"board", reported}, {"model", modelled.faults()}, {"board_bits", fault_bit_names(reported)},
+               {"model_bits", fault_bit_names(modelled.faults())}, {"hidden", fault_bit_names(modelled.faults() & ~reported)},
+               {"unexplained", fault_bit_names(reported & ~modelled.faults())}});
+  }
+  // FILTERED cycles below what the arithmetic needs: the model counts every instruction of a
+  // straight-line routine with no parallel MPYF || ADDF; a board cannot run the same arithmetic in
+  // fewer than half of them (two operations per cycle at best), so a batch reported below half
+  // its modelled count (0 included) is implausible.
+  if (count_cycles) {
+    const auto& claimed = in.capture.stats.batch_cycles;
+    std::size_t below = 0, first = 0;
+    std::uint64_t first_claimed = 0, first_floor = 0;
+    for (std::size_t b = 0; b < batch_model_cycles.size(); ++b) {
+      const std::uint64_t floor = (batch_model_cycles[b] + 1) / 2;
+      const std::uint64_t c = b < claimed.size() ? claimed[b] : 0;
+      if (c < floor && below++ == 0) {
+        first = b;
+        first_claimed = c;
+        first_floor = floor;
+      }
+    }
+    nlohmann::json detail = {{"batches", batch_model_cycles.size()}, {"rule", "FILTERED cycles >= ceil(model cycles / 2)"}};
+    if (below) detail["first"] = {{"batch", first}, {"first_index", first * batch}, {"cycles", first_claimed}, {"floor", first_floor}};
+    sheet.add("cycles_below_floor", static_cast<double>(below), std::move(detail));
+  } else {
+    sheet.not_measured("cycles_below_floor", "the cycle model is the C3x arithmetic's; the accepted arithmetic is another");
+  }
   const double samples = last_outside == std::numeric_limits<std::size_t>::max() ? 0.0 : static_cast<double>(last_outside + 1);
   if (mismatches > 0)
     sheet.not_measured("convergence_samples",
@@ -536,22 +577,81 @@ void score_dynamics(const ScoreInput& in, const Series& s, MetricSheet& sheet) {
   }
 }
 
+// What the board says about itself against what the host knows: [board]'s pinned identity.
+void score_identity(const ScoreInput& in, MetricSheet& sheet) {
+  const BoardSpec& pinned = in.scenario.board;
+  if (pinned.arithmetic)
+    sheet.add("board_arithmetic_mismatch", in.board.float_format == *pinned.arithmetic ? 0.0 : 1.0,
+              {{"stated", drivers::name(*pinned.arithmetic)}, {"reported", drivers::to_string(in.board.float_format)}});
+  if (pinned.board_id)
+    sheet.add("board_id_mismatch", in.board.board_id == *pinned.board_id ? 0.0 : 1.0,
+              {{"stated", *pinned.board_id}, {"reported", in.board.board_id}});
+  if (pinned.firmware_min)
+    sheet.add("firmware_below_minimum", in.board.fw_version < *pinned.firmware_min ? 1.0 : 0.0,
+              {{"minimum", pinned.firmware_min_text},
+               {"reported", fmt::format("{}.{}", in.board.fw_version >> 16, in.board.fw_version & 0xFFFFu)}});
+}
+
+// The STATUS after the stream: READY (FAULT only with exactly the faults the model latched),
+// next_index = the samples sent, boot_count as at the start, fault_flags = the model's.
+void score_end_state(const ScoreInput& in, MetricSheet& sheet) {
+  const auto& st = in.capture.end_status;
+  if (!st) {
+    sheet.not_measured("end_state_mismatch", "no STATUS after the stream (the capture ended early)");
+    return;
+  }
+  const auto* model_faults = sheet.find("modelled_fault_flags");
+  const std::uint32_t faults =
+      model_faults && std::isfinite(model_faults->value) ? static_cast<std::uint32_t>(model_faults->value) : 0u;
+  const auto expected_state = faults ? drivers::BoardState::fault : drivers::BoardState::ready;
+  const auto expected_next = static_cast<std::uint32_t>(in.plan.input_words.size() & 0xFFFFFFFFu);
+  nlohmann::json wrong = nlohmann::json::array();
+  auto check = [&](const char* field, auto reported, auto expected, auto text) {
+    if (reported != expected) wrong.push_back({{"field", field}, {"reported", text(reported)}, {"expected", text(expected)}});
+  };
+  const auto state_text = [](drivers::BoardState b) { return std::string(drivers::name(b)); };
+  const auto number = [](std::uint32_t v) { return v; };
+  check("state", st->state, expected_state, state_text);
+  check("next_index", st->next_index, expected_next, number);
+  check("boot_count", st->boot_count, in.capture.boot_count_at_start, number);
+  check("fault_flags", st->fault_flags, faults, number);
+  nlohmann::json detail = {{"state", drivers::name(st->state)}, {"next_index", st->next_index},
+                           {"boot_count", st->boot_count}, {"fault_flags", st->fault_flags}};
+  if (!wrong.empty()) detail["wrong"] = wrong;
+  sheet.add("end_state_mismatch", static_cast<double>(wrong.size()), std::move(detail));
+}
+
 void score_health(const ScoreInput& in, MetricSheet& sheet) {
   const auto& ls = in.capture.stats;
   const double batch = ls.batch_samples ? static_cast<double>(ls.batch_samples) : NAN;
   const double mean = ls.board_cycles_per_batch_mean / batch, worst = ls.board_cycles_per_batch_max / batch;
   sheet.add("cycles_per_sample", mean, {{"batch_samples", ls.batch_samples}});
   sheet.add("cycles_per_sample_worst", worst, {{"batch_cycles_max", ls.board_cycles_per_batch_max}});
-  if (in.board.cpu_hz > 0) {
-    const double instructions_per_s = in.board.cpu_hz / 2.0;  // VC33: one instruction cycle per two clocks
-    const nlohmann::json d = {{"rate_hz", in.source.rate_hz}, {"cpu_hz", in.board.cpu_hz}};
+  // The clock as the bench knows it, when stated, is what the budget is computed from: a board
+  // that claims a faster clock than it has would otherwise lower its own load figure.
+  const BoardSpec& pinned = in.scenario.board;
+  if (pinned.clock_hz) {
+    const double error = std::abs(static_cast<double>(in.board.cpu_hz) - *pinned.clock_hz) / *pinned.clock_hz;
+    sheet.add("board_clock_error", error,
+              {{"reported_hz", in.board.cpu_hz}, {"stated_hz", *pinned.clock_hz}, {"stated_by", pinned.clock_source}});
+  }
+  const double clock_hz = pinned.clock_hz ? *pinned.clock_hz : static_cast<double>(in.board.cpu_hz);
+  if (clock_hz > 0) {
+    const double instructions_per_s = clock_hz / 2.0;  // VC33: one instruction cycle per two clocks
+    const nlohmann::json d = {{"rate_hz", in.source.rate_hz}, {"cpu_hz", clock_hz},
+                              {"clock", pinned.clock_hz ? "stated by the bench" : "the board's HELLO"}};
     sheet.add("cpu_budget_fraction", mean * in.source.rate_hz / instructions_per_s, d);
     sheet.add("cpu_budget_fraction_worst", worst * in.source.rate_hz / instructions_per_s, d);
   } else {
     sheet.not_measured("cpu_budget_fraction", "the board's HELLO reports no CPU clock (cpu_hz = 0)");
     sheet.not_measured("cpu_budget_fraction_worst", "the board's HELLO reports no CPU clock (cpu_hz = 0)");
   }
-  sheet.add("board_resets", static_cast<double>(ls.board_resets));
+  // A reboot after the last reply is a reset too: the STATUS asked after the stream carries
+  // another boot_count than the link held.
+  const bool rebooted_at_end = in.capture.end_status && in.capture.end_status->boot_count != in.capture.boot_count_before_status;
+  sheet.add("board_resets", static_cast<double>(ls.board_resets + (rebooted_at_end ? 1 : 0)),
+            {{"during_stream", ls.board_resets}, {"after_last_reply", rebooted_at_end}});
+  score_end_state(in, sheet);
   if (ls.pacing_samples_per_s > 0) {
     const nlohmann::json d = {{"rate_hz", ls.pacing_samples_per_s}, {"deadline_ms", ls.overrun_deadline_ms},
                               {"batch_samples", ls.batch_samples}, {"window_frames", ls.window_frames}};
@@ -584,6 +684,7 @@ void score_link(const ScoreInput& in, MetricSheet& sheet) {
 void score_incomplete(const ScoreInput& in, MetricSheet& sheet) {
   const std::string why = fmt::format("the board's output stops at sample {} of {}: {}", in.capture.valid_samples,
                                       in.plan.input_words.size(), in.capture.stopped);
+  score_identity(in, sheet);
   score_health(in, sheet);  // numeric_fault_flags: the ERROR NUMERIC reports before the last reboot
   score_link(in, sheet);
   for (const auto& m : metric_registry())
@@ -623,6 +724,16 @@ Scores score_phase(const ScoreInput& in) {
     s.filtered[k] = c3x_to_double(in.capture.output_words[k]);
   }
   MetricSheet sheet(in.source.unit);
+  sheet.add("exam_seed", static_cast<double>(in.scenario.drawn ? in.scenario.drawn->seed : in.scenario.source.seed),
+            {{"exact", in.scenario.drawn ? in.scenario.drawn->seed : in.scenario.source.seed},
+             {"source", in.scenario.drawn ? in.scenario.drawn->seed_source : "scenario"},
+             {"drawn", [&] {
+                nlohmann::json d = nlohmann::json::object();
+                if (in.scenario.drawn)
+                  for (const auto& [key, value] : in.scenario.drawn->values) d[key] = value;
+                return d;
+              }()}});
+  score_identity(in, sheet);
   score_noise(in, s, sheet, out);
   score_model(in, sheet);
   score_conformance(in, s, sheet, out);

@@ -221,6 +221,12 @@ struct Capture {
   drivers::LinkStats stats;
   std::vector<std::string> events;
   std::optional<std::uint32_t> end_fault_flags;  // STATUS fault_flags after the stream
+  // The STATUS asked after the stream (the board's end state: score phase end_state_mismatch),
+  // and the boot_count the link held for the board just before asking: a STATUS with another
+  // one means the board rebooted after its last reply.
+  std::optional<drivers::BoardStatus> end_status;
+  std::uint32_t boot_count_before_status = 0;
+  std::uint32_t boot_count_at_start = 0;         // HELLO's, before the first sample
   nlohmann::json link_json;                      // stats, fault-injection counters, events
 };
 // Throws PhaseError(stream) for a link failure; a board that reboots more often than the link

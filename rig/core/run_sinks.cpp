@@ -225,6 +225,11 @@ std::string verdict_text(const RunOutcome& o) {
                               o.run_id ? fmt::format("run {}", o.run_id) : std::string("not recorded"), samples,
                               o.duration_s, o.board.empty() ? "" : ", ", o.board);
   for (const auto& n : o.notes) t += fmt::format("  note: {}\n", n);
+  if (o.seed_source == "drawn" || o.seed_source == "--seed" || !o.exam.empty()) {
+    std::string drawn;
+    for (const auto& [key, value] : o.exam) drawn += fmt::format("{}{} = {}", drawn.empty() ? "; " : ", ", key, value);
+    t += fmt::format("  exam:    seed {} ({}; rig run --seed {} reproduces this run){}\n", o.seed, o.seed_source, o.seed, drawn);
+  }
   t += segments_text(o.segments);
   if (const std::string model = model_summary(o.metrics); !model.empty()) t += fmt::format("  model:   {}\n", model);
   if (!o.criteria.empty()) {
@@ -408,7 +413,8 @@ std::string JUnitSink::xml_locked() const {
         cases += fmt::format("      <failure type=\"acceptance\" message=\"{}\">{}</failure>\n", xml_escape(line),
                              xml_escape(line, false));
       }
-      cases += fmt::format("      <system-out>run {}: {}</system-out>\n    </testcase>\n", o.run_id, xml_escape(line, false));
+      cases += fmt::format("      <system-out>run {} (seed {}): {}</system-out>\n    </testcase>\n", o.run_id, o.seed,
+                           xml_escape(line, false));
     }
   }
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
@@ -462,6 +468,7 @@ std::string lava_signals(const RunOutcome& o, const SuiteInfo& suite) {
   if (!id.operator_name.empty()) t += fmt::format(", operator {}", id.operator_name);
   if (!id.station.empty()) t += fmt::format(", station {}", id.station);
   if (!o.board.empty()) t += fmt::format(", {}", o.board);
+  t += fmt::format(", seed {} ({})", o.seed, o.seed_source);
   std::string out;
   for (char c : t) out += c == '<' || c == '>' || c == '\n' ? ' ' : c;  // never read as a signal
   out += "\n";

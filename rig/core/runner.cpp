@@ -82,9 +82,21 @@ int exit_code_for(const std::vector<RunOutcome>& outcomes) {
   return input ? kExitError : infrastructure ? kExitInfrastructure : failed ? kExitAcceptance : kExitOk;
 }
 
-RunOutcome run_scenario(const Scenario& sc, const RunOptions& options, const RunEnvironment& env) {
+RunOutcome run_scenario(const Scenario& given, const RunOptions& options, const RunEnvironment& env) {
   const auto t0 = Clock::now();
+  // This run's exam: its seed and the configuration drawn from it, and the bench's board clock.
+  // A caller that drew them already (to print them first) passes the drawn scenario.
+  std::optional<Scenario> own;
+  if (!given.drawn || options.board_clock_hz) {
+    own = given;
+    if (options.board_clock_hz) pin_board_clock(*own, *options.board_clock_hz, options.board_clock_source);
+    if (!own->drawn) draw_exam(*own, options.seed);
+  }
+  const Scenario& sc = own ? *own : given;
   RunOutcome out;
+  out.seed = sc.drawn->seed;
+  out.seed_source = sc.drawn->seed_source;
+  out.exam = sc.drawn->values;
   out.scenario = sc.name;
   out.file = sc.file;
   out.sequence = options.sequence;

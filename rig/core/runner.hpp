@@ -54,6 +54,10 @@ struct RunOptions {
   std::filesystem::path shared_dir;   // for $SHARED/ replay paths
   // Progress of the stream: (samples done, total). Called from the link's thread.
   std::function<void(std::size_t, std::size_t)> progress;
+  std::optional<std::uint64_t> seed;  // rig run --seed: this run's seed (else the scenario's, else drawn)
+  // The board's clock as the bench knows it (rig.toml board_clock_hz): pins [board] clock_hz.
+  std::optional<double> board_clock_hz;
+  std::string board_clock_source;
   std::size_t sequence = 0;           // the scenario's place in the set (reports list runs in this order)
   unsigned repetition = 1;            // --repeat: 1 for the first run of the scenario, 2 for the second...
 };
@@ -69,6 +73,9 @@ struct RunOutcome {
   std::filesystem::path file;
   std::size_t sequence = 0;           // RunOptions::sequence
   unsigned repetition = 1;            // RunOptions::repetition
+  std::uint64_t seed = 0;             // the run's seed (draw_exam): `rig run --seed` reproduces the run
+  std::string seed_source;            // "scenario", "--seed" or "drawn"
+  std::vector<std::pair<std::string, std::string>> exam;  // what [exam] drew: key -> TOML value
   std::int64_t run_id = 0;            // set by the database sink; 0 when not recorded
   enum class Status { Passed, Failed, Error } status = Status::Error;
   std::string reason;                 // failed criteria, or "PHASE: error"

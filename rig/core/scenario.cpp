@@ -7,6 +7,7 @@
 #include <cctype>
 #include <cmath>
 #include <fstream>
+#include <random>
 #include <regex>
 #include <limits>
 #include <set>
@@ -238,10 +239,14 @@ SourceSpec read_source(TableReader& r, const fs::path& file, const fs::path& sha
       s.model = resolve_path(s.model, file, shared_dir).string();
       check_input_path(r, "model", s.model, rig::kMaxTextFileBytes, "model file");
     }
-    auto seed = r.integer("seed");
-    if (!seed) r.fail(nullptr, "seed", "required for a synthesized source (same seed, same samples)");
-    if (*seed < 0) r.fail(r.find("seed"), "seed", "must be >= 0");
-    s.seed = static_cast<std::uint64_t>(*seed);
+    // No seed: a fresh one every run (draw_exam); a fixed one reproduces the same samples.
+    if (auto seed = r.integer("seed")) {
+      if (*seed < 0) r.fail(r.find("seed"), "seed", "must be >= 0");
+      s.seed = static_cast<std::uint64_t>(*seed);
+      s.seed_rule = SourceSpec::SeedRule::fixed;
+    } else {
+      s.seed_rule = SourceSpec::SeedRule::per_run;
+    }
     if (!r.integer("samples")) r.fail(nullptr, "samples", "required for a synthesized source");
     s.samples = r.integer_in<std::size_t>("samples", 0, 100, rig::kMaxRunSamples);
     s.rate_hz = r.positive_at_most("rate_hz", 100.0, kMaxRateHz);
@@ -557,6 +562,98 @@ ScoringSpec read_scoring(TableReader& r) {
 
 // [acceptance]: every key comes from the metric registry; the keys of one metric make one
 // criterion (lower + upper = within), so no limit can replace another.
+// "MAJOR.MINOR" (each 0..65535) as HELLO's fw_version word.
+std::optional<std::uint32_t> parse_fw_version(const std::string& text) {
+  static const std::regex re(R"(([0-9]{1,5})\.([0-9]{1,5}))");
+  std::smatch m;
+  if (!std::regex_match(text, m, re)) return std::nullopt;
+  const unsigned long major = std::stoul(m[1].str()), minor = std::stoul(m[2].str());
+  if (major > 0xFFFF || minor > 0xFFFF) return std::nullopt;
+  return static_cast<std::uint32_t>(major << 16 | minor);
+}
+
+Criterion board_criterion(const char* metric, const char* key, int line, Comparator cmp, double limit) {
+  Criterion c;
+  c.metric = metric;
+  c.comparator = cmp;
+  c.lower = c.upper = limit;
+  if (cmp == Comparator::at_most) c.lower = 0.0;
+  c.keys = {std::string("board.") + key};
+  c.line = line;
+  return c;
+}
+
+// [board] and the criteria it states (before [acceptance]'s, in this order).
+BoardSpec read_board(TableReader& r, const fs::path& file, std::vector<Criterion>& criteria) {
+  BoardSpec b;
+  auto line = [&](const char* key) { return static_cast<int>(line_of(*r.find(key))); };
+  if (auto a = r.string("arithmetic")) {
+    const auto f = drivers::float_format_from_name(*a);
+    if (!f) {
+      std::string list;
+      for (auto ff : drivers::float_formats()) list += (list.empty() ? "\"" : ", \"") + std::string(drivers::name(ff)) + "\"";
+      r.fail(r.find("arithmetic"), "arithmetic", fmt::format("expected one of {}, got \"{}\"", list, *a));
+    }
+    b.arithmetic = *f;
+    criteria.push_back(board_criterion("board_arithmetic_mismatch", "arithmetic", line("arithmetic"), Comparator::equal, 0.0));
+  }
+  if (r.find("board_id")) {
+    b.board_id = r.integer_in<unsigned>("board_id", 0, 0, 0xFFFFu);
+    criteria.push_back(board_criterion("board_id_mismatch", "board_id", line("board_id"), Comparator::equal, 0.0));
+  }
+  if (auto v = r.string("firmware_min")) {
+    const auto w = parse_fw_version(*v);
+    if (!w) r.fail(r.find("firmware_min"), "firmware_min", fmt::format("expected \"MAJOR.MINOR\" (each 0..65535), got \"{}\"", *v));
+    b.firmware_min = *w;
+    b.firmware_min_text = *v;
+    criteria.push_back(board_criterion("firmware_below_minimum", "firmware_min", line("firmware_min"), Comparator::equal, 0.0));
+  }
+  b.clock_tolerance = r.positive_at_most("clock_tolerance", 1e-3, 0.5);
+  if (r.find("clock_hz")) {
+    b.clock_hz = r.positive_at_most("clock_hz", 0.0, 1e12);
+    b.clock_source = fmt::format("{}:{}", file.string(), line("clock_hz"));
+    criteria.push_back(board_criterion("board_clock_error", "clock_hz", line("clock_hz"), Comparator::at_most, b.clock_tolerance));
+  } else if (r.find("clock_tolerance")) {
+    r.fail(r.find("clock_tolerance"), "clock_tolerance", "needs clock_hz (the clock it is a tolerance of)");
+  }
+  r.reject_unknown();
+  return b;
+}
+
+// [exam] ranges: [lo, hi] with lo <= hi, finite; `log` ranges need lo > 0.
+ExamRange read_range(TableReader& r, const std::string& key, bool log) {
+  const toml::array* a = r.array(key);
+  const auto bad = [&](const toml::node* n) -> ExamRange {
+    r.fail(n, key, log ? "expected [lo, hi] with 0 < lo <= hi (drawn log-uniformly)" : "expected [lo, hi] with lo <= hi");
+  };
+  if (!a || a->size() != 2 || !(*a)[0].is_number() || !(*a)[1].is_number()) return bad(r.find(key));
+  auto num = [](const toml::node& n) {
+    return n.is_integer() ? static_cast<double>(n.as_integer()->get()) : n.as_floating_point()->get();
+  };
+  ExamRange out{num((*a)[0]), num((*a)[1]), log};
+  if (!std::isfinite(out.lo) || !std::isfinite(out.hi) || out.lo > out.hi || (log && !(out.lo > 0))) return bad(r.find(key));
+  return out;
+}
+
+ExamSpec read_exam(TableReader& r) {
+  ExamSpec e;
+  if (const toml::array* forms = r.array("forms")) {
+    for (const auto& f : *forms) {
+      const auto form = f.is_string() ? drivers::filter_form_from_name(f.as_string()->get()) : std::nullopt;
+      if (!form) r.fail(&f, "forms", fmt::format("expected an array of filter forms ({})", drivers::filter_form_names()));
+      e.forms.push_back(*form);
+    }
+    if (e.forms.empty()) r.fail(r.find("forms"), "forms", "states no form");
+  }
+  if (r.find("r_over_q")) e.r_over_q = read_range(r, "r_over_q", true);
+  if (r.find("p0")) e.p0 = read_range(r, "p0", true);
+  if (r.find("bias")) e.bias = read_range(r, "bias", false);
+  if (r.find("trend")) e.trend = read_range(r, "trend", false);
+  if (r.find("trend2")) e.trend2 = read_range(r, "trend2", false);
+  r.reject_unknown();
+  return e;
+}
+
 std::vector<Criterion> read_acceptance(TableReader& ar, std::vector<std::string>& notes, const fs::path& file) {
   std::vector<Criterion> out;
   for (const auto& m : metric_registry()) {
@@ -673,6 +770,83 @@ void apply_replay_override(Scenario& s, const ReplayOverride& o) {
   s.sha256 = sha256_hex(s.content);
 }
 
+namespace {
+// splitmix64 (Steele, Lea, Flood 2014): the exam's own generator, fully specified, so a seed
+// draws the same exam on every platform (std::uniform_real_distribution is not specified).
+struct ExamGenerator {
+  std::uint64_t state;
+  std::uint64_t next() {
+    std::uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  }
+  double unit() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }  // [0, 1)
+  double in(const ExamRange& r) {
+    const double u = unit();
+    return r.log ? std::exp(std::log(r.lo) + u * (std::log(r.hi) - std::log(r.lo))) : r.lo + u * (r.hi - r.lo);
+  }
+};
+// Shortest text that reads back as the same double.
+std::string exact(double v) { return fmt::format("{}", v); }
+}  // namespace
+
+void draw_exam(Scenario& s, std::optional<std::uint64_t> seed_override) {
+  ExamDraw d;
+  if (seed_override) {
+    d.seed = *seed_override;
+    d.seed_source = "--seed";
+  } else if (s.source.kind == SourceSpec::Kind::Synth && s.source.seed_rule == SourceSpec::SeedRule::fixed) {
+    d.seed = s.source.seed;
+    d.seed_source = "scenario";
+  } else {
+    std::random_device rd;
+    do d.seed = ((static_cast<std::uint64_t>(rd()) << 32) | rd()) & ((1ull << 53) - 1); while (d.seed == 0);
+    d.seed_source = "drawn";
+  }
+  s.source.seed = d.seed;
+  if (s.exam) {
+    const ExamSpec& e = *s.exam;
+    ExamGenerator g{d.seed ^ 0x6578616D2D726967ull};  // "exam-rig": not the synthesis's stream
+    if (!e.forms.empty()) {
+      s.filter.form = e.forms[g.next() % e.forms.size()];
+      d.values.emplace_back("filter.form", toml_quoted(std::string(drivers::name(s.filter.form))));
+    }
+    auto draw = [&](const std::optional<ExamRange>& r, double& target, const char* key) {
+      if (!r) return;
+      target = g.in(*r);
+      d.values.emplace_back(key, exact(target));
+    };
+    draw(e.r_over_q, s.filter.r_over_q, "filter.r_over_q");
+    draw(e.p0, s.filter.p0, "filter.p0");
+    draw(e.bias, s.source.bias, "source.bias");
+    draw(e.trend, s.source.trend, "source.trend");
+    draw(e.trend2, s.source.trend2, "source.trend2");
+  }
+  const bool synth = s.source.kind == SourceSpec::Kind::Synth;
+  if (synth || s.exam) {
+    std::string block = fmt::format("\n# ---- rig run: this run's exam (rig run --seed {} reproduces it) ----\n", d.seed);
+    if (synth) block += fmt::format("# source.seed = {}  # {}\n", d.seed, d.seed_source);
+    for (const auto& [key, value] : d.values) block += fmt::format("# {} = {}  # [exam]\n", key, value);
+    if (!s.content.empty() && s.content.back() != '\n') s.content += '\n';
+    s.content += block;
+    s.sha256 = sha256_hex(s.content);
+  }
+  s.drawn = std::move(d);
+}
+
+void pin_board_clock(Scenario& s, double clock_hz, const std::string& source) {
+  s.board.clock_hz = clock_hz;
+  s.board.clock_source = source;
+  for (auto& c : s.acceptance)
+    if (c.metric == "board_clock_error") return;
+  Criterion c = board_criterion("board_clock_error", "clock_hz", 0, Comparator::at_most, s.board.clock_tolerance);
+  c.keys = {"board.clock_hz (" + source + ")"};
+  std::size_t at = 0;  // after the scenario's other [board] criteria
+  while (at < s.acceptance.size() && s.acceptance[at].keys.front().rfind("board.", 0) == 0) ++at;
+  s.acceptance.insert(s.acceptance.begin() + static_cast<std::ptrdiff_t>(at), std::move(c));
+}
+
 Scenario parse_scenario(const std::string& text, const fs::path& file, const fs::path& shared_dir, RecordCheck record) {
   toml::table root;
   try {
@@ -730,12 +904,30 @@ Scenario parse_scenario(const std::string& text, const fs::path& file, const fs:
     s.scoring = read_scoring(sr2);
   }
 
+  std::vector<Criterion> board_criteria;
+  if (const toml::table* board = r.table("board")) {
+    TableReader br(*board, "board", file);
+    s.board = read_board(br, file, board_criteria);
+  }
+  if (const toml::table* exam = r.table("exam")) {
+    TableReader er(*exam, "exam", file);
+    s.exam = read_exam(er);
+    s.exam->line = static_cast<int>(line_of(*r.find("exam")));
+    const bool synth = s.source.kind == SourceSpec::Kind::Synth;
+    auto refuse = [&](const char* key, const std::string& why) { er.fail(er.find(key), key, why); };
+    if (s.exam->r_over_q && s.filter.r_rule != "ratio")
+      refuse("r_over_q", fmt::format("draws [filter] r_over_q, but the filter's r_rule is \"{}\"", s.filter.r_rule));
+    for (const char* key : {"bias", "trend", "trend2"})
+      if (!synth && er.find(key)) refuse(key, "draws a synthesized source's [source] key; this source is a replay");
+  }
+
   const toml::table* acc = r.table("acceptance");
   if (!acc) r.fail(nullptr, "acceptance", "required table [acceptance] is missing (a run needs criteria)");
   TableReader ar(*acc, "acceptance", file);
   s.acceptance = read_acceptance(ar, s.notes, file);
   ar.reject_unknown();
   if (s.acceptance.empty()) ar.fail(nullptr, "acceptance", "states no criterion");
+  s.acceptance.insert(s.acceptance.begin(), board_criteria.begin(), board_criteria.end());
   r.reject_unknown();
   check_criteria_needs(s);
   return s;

@@ -41,7 +41,10 @@ struct SourceSpec {
   Kind kind = Kind::Synth;
   // synth
   std::string model = "paper";        // "paper" or a model file (path resolved against the scenario's folder)
+  // The synthesis seed. A scenario may fix it (`seed = N`); without one a run draws it (a fresh
+  // exam every run, `rig run --seed N` reproduces one): seed_rule says which, draw_exam() sets it.
   std::uint64_t seed = 1;
+  enum class SeedRule { fixed, per_run } seed_rule = SeedRule::fixed;
   std::size_t samples = 0;            // synth: how many; replay: 0 = whole record, else at most this many
   double rate_hz = 100.0;
   double bias = 0.0;                  // the signal unit
@@ -121,6 +124,44 @@ struct LinkSpec {
   double overrun_deadline_ms = 0.0;
 };
 
+// [board]: the board the acceptance is for. Each stated key is a criterion (keys "board.<key>",
+// in the verdict table before [acceptance]'s): a board that reports anything else FAILS it, and
+// the host's models are always the stated arithmetic's, never the one the board reports.
+struct BoardSpec {
+  std::optional<drivers::FloatFormat> arithmetic;  // HELLO float_format the board must report
+  std::optional<unsigned> board_id;                // HELLO board_id
+  std::optional<std::uint32_t> firmware_min;       // HELLO fw_version at least (major << 16 | minor)
+  std::string firmware_min_text;                   // as written, "1.2"
+  // The board's CPU clock as the bench knows it (a crystal, not the board's word for it): HELLO
+  // cpu_hz must agree within clock_tolerance (relative), and the CPU budget is computed from it.
+  // rig.toml's board_clock_hz states it for a bench (pin_board_clock).
+  std::optional<double> clock_hz;
+  std::string clock_source;                        // "FILE:LINE" or rig.toml's
+  double clock_tolerance = 1e-3;
+};
+
+// [exam]: what a run varies, drawn from its seed within the stated envelope (docs/scenarios.md,
+// "A fresh exam"), so a board cannot pass by recognising the configuration it is always given.
+// A range [lo, hi] is drawn uniformly, or log-uniformly when both ends are > 0 and `log` is set
+// (r_over_q, p0).
+struct ExamRange {
+  double lo = 0.0, hi = 0.0;
+  bool log = false;
+};
+struct ExamSpec {
+  std::vector<drivers::FilterForm> forms;  // one is drawn; empty: [filter] form
+  std::optional<ExamRange> r_over_q, p0;   // [filter] r_over_q (r_rule = "ratio"), p0
+  std::optional<ExamRange> bias, trend, trend2;  // [source] bias, trend, trend2 (synthesized sources)
+  int line = 0;
+};
+
+// What draw_exam() chose for one run (stored in the scenario text and printed).
+struct ExamDraw {
+  std::uint64_t seed = 0;
+  std::string seed_source;  // "scenario" (fixed in the file), "--seed", "drawn"
+  std::vector<std::pair<std::string, std::string>> values;  // key -> TOML value, e.g. {"filter.form", "\"arma\""}
+};
+
 // A limit on one metric: (metric, comparator, limits). The keys that limit one metric (e.g.
 // tracking_gain_min and tracking_gain_max) make ONE criterion, so no limit can hide another.
 struct Criterion {
@@ -147,7 +188,10 @@ struct Scenario {
   LinkSpec link;
   CalibrationSpec calibration;
   ScoringSpec scoring;
-  std::vector<Criterion> acceptance;  // in the order the file states them
+  BoardSpec board;
+  std::optional<ExamSpec> exam;
+  std::optional<ExamDraw> drawn;      // set by draw_exam()
+  std::vector<Criterion> acceptance;  // [board]'s, then [acceptance]'s in the order the file states them
   std::vector<std::string> notes;     // "file:line: key: ..." for retired keys; printed, not fatal
 };
 
@@ -166,6 +210,18 @@ struct ReplayOverride {
 // rig::InputError naming the scenario file and the flag for a synthesized scenario, a rate <= 0
 // or samples < 1.
 void apply_replay_override(Scenario& scenario, const ReplayOverride& o);
+
+// The run's seed and exam: `seed_override` (rig run --seed) wins, else the scenario's fixed seed,
+// else a fresh one (std::random_device, 1 .. 2^53 - 1 so it is exact as a stored double). Then,
+// when the scenario has an [exam], its parameters are drawn from that seed (a generator of its own,
+// so the synthesized drift is the same as without the exam for the same seed). Appends a comment
+// block naming the seed and every drawn value to `content` (sha256 follows), as
+// apply_replay_override does, so the stored scenario says exactly what ran. Once per run.
+void draw_exam(Scenario& scenario, std::optional<std::uint64_t> seed_override);
+
+// The bench states the board's clock (rig.toml board_clock_hz): it replaces the scenario's
+// [board] clock_hz and adds the board.clock_hz criterion when the scenario had none.
+void pin_board_clock(Scenario& scenario, double clock_hz, const std::string& source);
 
 // Loads and validates one scenario file. Throws rig::InputError (file, line, key, reason).
 // `shared_dir` replaces a leading "$SHARED/" in replay paths.
