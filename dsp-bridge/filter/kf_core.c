@@ -40,8 +40,27 @@
 #error "unknown KF_ARITH"
 #endif
 
-#if KF_ARITH != KF_ARITH_NATIVE
-#include "c3x_float.h"
+/* KF_NAT_TARGET: 1 when the native variant is compiled by TI's C3x compiler for the board, 0 for
+ * the host build of the same variant (docs/filter.md, "Numeric faults on the board").
+ * The TMS320C3x/C4x C compiler (SPRU034) predefines _TMS320C3x (and _C3x) for every C3x target and
+ * _TMS320C30/_C30, _TMS320C31/_C31, ... for the -v3x option; the -v33 spellings are listed too.
+ * The names are from TI's manual as remembered and from GCC's c4x port, which mirrored them
+ * (CPP_SPEC: -D_TMS320C3x -D_C3x -D_TMS320C30 -D_C30 ...); not checked against a TI compiler here.
+ * A board build that defines none of them can say -DKF_NAT_TARGET=1. */
+#if KF_ARITH == KF_ARITH_NATIVE && !defined(KF_NAT_TARGET)
+#if defined(_TMS320C3x) || defined(_C3x) || defined(_TMS320C30) || defined(_TMS320C31) \
+    || defined(_TMS320C32) || defined(_TMS320C33)
+#define KF_NAT_TARGET 1
+#else
+#define KF_NAT_TARGET 0
+#endif
+#endif
+
+#if KF_ARITH != KF_ARITH_NATIVE || !KF_NAT_TARGET
+#include "c3x_float.h" /* the host's words <-> values (the board's float *is* the word) */
+#endif
+#if KF_ARITH == KF_ARITH_NATIVE && !KF_NAT_TARGET
+#include <float.h>     /* FLT_MAX, FLT_MIN of the host's IEEE single: the range check */
 #endif
 
 /* Host builds only (the kf_dbl/f32/c3x.c wrappers): kf_<v>_run hands the fixed-gain phase to
@@ -101,10 +120,61 @@ typedef float kf_mem;
 
 static kf_reg ld(kf_ctx *cx, kf_mem m) { (void)cx; return m; }
 static kf_mem st(kf_ctx *cx, kf_reg r) { (void)cx; return r; }
+#if KF_ARITH == KF_ARITH_NATIVE && !KF_NAT_TARGET
+/* The native variant on the host: the board's operators in the host's IEEE single, each result
+ * checked against the range the way the C3x's ST latches it (on the board the hardware does this,
+ * kf_hw_collect below). Per operation, because an underflow leaves no trace in later values (a
+ * flushed 1e-40 is just a zero), so a per-step look at the state cannot see it; the check is a few
+ * compares (C89: no isnan/isfinite; r != r is NaN).
+ *   overflow : |r| > FLT_MAX, inf or NaN (the C3x saturates instead and sets V);
+ *   underflow: the result is below the normal range (|r| < FLT_MIN) although the exact result is
+ *              not zero. For a sum or difference that is the result being subnormal: with
+ *              gradual underflow an IEEE sum that is subnormal or zero is exact (so a zero sum is
+ *              an exact cancellation, x - x, which is no underflow, as on the C3x); for a product
+ *              it is a tiny result of two nonzero operands; for 1/a a tiny result of a finite a.
+ * The C3x range differs at the bottom: its least normal is 2^-127, IEEE's 2^-126, so a result in
+ * [2^-127, 2^-126) underflows here and not on the board (docs/filter.md). */
+#define KF_NAT_OVER(r) ((r) != (r) || (r) > FLT_MAX || (r) < -FLT_MAX)
+#define KF_NAT_TINY(r) ((r) < FLT_MIN && (r) > -FLT_MIN) /* zero or subnormal */
+static kf_reg nat_sum(kf_ctx *cx, kf_reg r)
+{
+    if (KF_NAT_OVER(r)) {
+        cx->flags |= KF_FAULT_OVERFLOW;
+    } else if (KF_NAT_TINY(r) && r != (kf_reg)0) {
+        cx->flags |= KF_FAULT_UNDERFLOW;
+    }
+    return r;
+}
+static kf_reg add(kf_ctx *cx, kf_reg a, kf_reg b) { return nat_sum(cx, a + b); }
+static kf_reg sub(kf_ctx *cx, kf_reg a, kf_reg b) { return nat_sum(cx, a - b); }
+static kf_reg mul(kf_ctx *cx, kf_reg a, kf_reg b)
+{
+    kf_reg r = a * b;
+    if (KF_NAT_OVER(r)) {
+        cx->flags |= KF_FAULT_OVERFLOW;
+    } else if (KF_NAT_TINY(r) && a != (kf_reg)0 && b != (kf_reg)0) {
+        cx->flags |= KF_FAULT_UNDERFLOW;
+    }
+    return r;
+}
+static kf_reg rcp(kf_ctx *cx, kf_reg a)
+{
+    kf_reg r = (kf_reg)1 / a;
+    if (KF_NAT_OVER(r)) {
+        cx->flags |= KF_FAULT_OVERFLOW;  /* 1/a of a subnormal a (the core never passes 0) */
+    } else if (KF_NAT_TINY(r) && !KF_NAT_OVER(a)) {
+        cx->flags |= KF_FAULT_UNDERFLOW; /* |a| > 2^126 */
+    }
+    return r;
+}
+#else
+/* double, IEEE single (inf/NaN caught per step: KF_FAULT_NONFINITE) and the native variant on
+ * the board (the C3x's own ST latches its faults: kf_hw_collect) */
 static kf_reg add(kf_ctx *cx, kf_reg a, kf_reg b) { (void)cx; return a + b; }
 static kf_reg sub(kf_ctx *cx, kf_reg a, kf_reg b) { (void)cx; return a - b; }
 static kf_reg mul(kf_ctx *cx, kf_reg a, kf_reg b) { (void)cx; return a * b; }
 static kf_reg rcp(kf_ctx *cx, kf_reg a) { (void)cx; return (kf_reg)1 / a; }
+#endif
 static kf_reg from_index(kf_ctx *cx, dsp_u32 i) { (void)cx; return (kf_reg)i; }
 static int reg_gt0(kf_reg a) { return a > (kf_reg)0; }
 static int reg_lt0(kf_reg a) { return a < (kf_reg)0; }
@@ -113,7 +183,7 @@ static int mem_eq(kf_mem a, kf_mem b) { return a == b; }
 static int mem_finite(kf_mem a) { kf_mem d = a - a; return d == (kf_mem)0; }
 static kf_mem mem_zero(void) { return (kf_mem)0; }
 
-#if KF_ARITH == KF_ARITH_NATIVE
+#if KF_ARITH == KF_ARITH_NATIVE && KF_NAT_TARGET
 /* On the C3x, float is the C3x single word: reinterpret, convert nothing. */
 typedef union kf_pun { dsp_u32 w; float f; } kf_pun;
 static int word_to_mem(dsp_u32 w, kf_mem *out) { kf_pun p; p.w = w; *out = p.f; return 1; }
@@ -132,6 +202,44 @@ static double mem_to_value(kf_mem m) { return (double)m; }
 #endif
 
 #endif /* arithmetic */
+
+/* The board's hardware fault latches (native variant on the C3x): ST's LV (bit 5, latched
+ * overflow) and LUF (bit 6, latched floating underflow), TMS320C3x User's Guide (SPRU031),
+ * "Status Register" figure (13-6 in the 757-page edition): bits 0 C, 1 V, 2 Z, 3 N, 4 UF, 5 LV,
+ * 6 LUF, 7 OVM, 8 RM, 9 reserved, 10 CF, 11 CE, 12 CC, 13 GIE. LV/LUF are set with V/UF by
+ * every floating-point result and cleared only by a reset or a write to ST, so the step clears
+ * them when it starts and reads them after its last floating-point result: one ANDN and one STI,
+ * nothing per operation. Integer instructions also set V (signed overflow), hence LV: the read is
+ * placed before the sample index is incremented (0x7FFFFFFF + 1 would set it). Other variants:
+ * nothing to do (the C3x model and the host's native check set cx->flags per operation).
+ * The asm lines are TI's asm("...") statement (a line of assembly each, leading blank: not a
+ * label); the C name kf_nat_st_word is _kf_nat_st_word in assembly. LDP loads its data page
+ * (needed in the big model, harmless in the small one, where all data shares one page). */
+#if KF_ARITH == KF_ARITH_NATIVE && KF_NAT_TARGET
+#define KF_C3X_ST_LV  0x20u
+#define KF_C3X_ST_LUF 0x40u
+volatile unsigned long kf_nat_st_word; /* ST as read by kf_hw_collect (read only by it) */
+static void kf_hw_clear(void)
+{
+    asm("\tANDN\t060h,ST"); /* ST &= ~(LV | LUF) */
+}
+static void kf_hw_collect(kf_ctx *cx)
+{
+    unsigned long st_word;
+    asm("\tLDP\t_kf_nat_st_word");
+    asm("\tSTI\tST,@_kf_nat_st_word");
+    st_word = kf_nat_st_word;
+    if (st_word & KF_C3X_ST_LV) {
+        cx->flags |= KF_FAULT_OVERFLOW;
+    }
+    if (st_word & KF_C3X_ST_LUF) {
+        cx->flags |= KF_FAULT_UNDERFLOW;
+    }
+}
+#else
+static void kf_hw_clear(void) {}
+static void kf_hw_collect(kf_ctx *cx) { (void)cx; }
+#endif
 
 /* ------------------------------------------------------------------------------------------ */
 /* Configuration                                                                              */
@@ -158,6 +266,7 @@ void KF_FN(reset)(KF_STATE *s)
     s->p_fixed = 0;
     s->faults = 0;
     s->cycles = 0;
+    kf_hw_clear();
 }
 
 int KF_FN(configure)(KF_STATE *s, const kf_config *cfg)
@@ -217,6 +326,7 @@ int KF_FN(configure)(KF_STATE *s, const kf_config *cfg)
     }
     cx.flags = 0;
     cx.cycles = 0;
+    kf_hw_clear();
     if (!reg_gt0(ld(&cx, r))) {
         return KF_E_R;
     }
@@ -256,6 +366,7 @@ int KF_FN(configure)(KF_STATE *s, const kf_config *cfg)
             s->qm[j][i] = s->qm[i][j];
         }
     }
+    kf_hw_collect(&cx); /* before reset, which clears the hardware latches */
     KF_FN(reset)(s);
     /* configure-time numeric trouble (e.g. sigma_a^2 theta^2 underflowing) is latched */
     s->faults = (dsp_u32)(cx.flags & (KF_FAULT_OVERFLOW | KF_FAULT_UNDERFLOW));
@@ -278,6 +389,7 @@ static kf_mem kf_step_core(KF_STATE *s, kf_mem zin)
     cx.flags = 0;
     cx.cycles = 0;
     KF_CYC(&cx, KF_C3X_CYCLES_CALL);
+    kf_hw_clear(); /* what the rest of the firmware latched in ST is not this step's */
     n = s->n;
     if (!s->configured || n - 1u >= KF_MAX_STATE) { /* configure() guarantees 1 <= n <= 4 */
         s->faults |= KF_FAULT_NOT_CONFIGURED;
@@ -429,6 +541,7 @@ static kf_mem kf_step_core(KF_STATE *s, kf_mem zin)
     }
 
     out = st(&cx, add(&cx, ld(&cx, s->x[0]), m));
+    kf_hw_collect(&cx); /* after the last floating-point result, before the integer increment */
     s->index = (s->index + 1u) & DSP_U32_MASK;
     if (!mem_finite(out) || !mem_finite(s->x[0])) {
         cx.flags |= KF_FAULT_NONFINITE;
@@ -479,7 +592,7 @@ int KF_FN(fixed_gain)(const KF_STATE *s)
 }
 
 /* The exact value of a C3x word (for kf_<v>_run_words_values). */
-#if KF_ARITH == KF_ARITH_NATIVE
+#if KF_ARITH == KF_ARITH_NATIVE && KF_NAT_TARGET
 static double kf_word_value(dsp_u32 w)
 {
     kf_mem m;

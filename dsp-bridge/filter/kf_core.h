@@ -10,7 +10,8 @@
  *   kf_c3x_   KF_ARITH_C3X      TMS320C3x model (c3x_float.h): 40-bit    dsp_u32 (C3x single word)
  *                               registers, single-precision stores
  *   kf_nat_   KF_ARITH_NATIVE   the board build with TI's compiler:      float (= C3x float there)
- *                               plain C float operators (not built on the host)
+ *                               plain C float operators; faults from ST's LV/LUF (on the host:
+ *                               IEEE single, each result range-checked; docs/filter.md)
  *
  * Every variant has the same API (replace <v> by dbl, f32, c3x, nat):
  *
@@ -82,8 +83,8 @@ extern "C" {
 #define KF_E_VALUE      -8  /* a coefficient is not representable in this arithmetic */
 
 /* latched fault bits (kf_<v>_faults); cleared by reset/configure */
-#define KF_FAULT_OVERFLOW       0x01u  /* C3X_FLAG_V: a result saturated */
-#define KF_FAULT_UNDERFLOW      0x02u  /* C3X_FLAG_UF: a nonzero result flushed to zero */
+#define KF_FAULT_OVERFLOW       0x01u  /* C3X_FLAG_V: a result saturated (kf_nat: ST.LV) */
+#define KF_FAULT_UNDERFLOW      0x02u  /* C3X_FLAG_UF: a nonzero result flushed to zero (ST.LUF) */
 #define KF_FAULT_NONFINITE      0x04u  /* IEEE/double variants: inf or NaN produced */
 #define KF_FAULT_INNOVATION     0x08u  /* S = P00 + R not > 0: update skipped this sample */
 #define KF_FAULT_NOT_CONFIGURED 0x10u  /* step() before a successful configure(); output 0 */
