@@ -51,9 +51,13 @@ void fw_kf_config_from_wire(const wire_configure *w, kf_config *k)
         fw_kf_##v##_step_batch, fw_kf_##v##_faults                                         \
     };
 
-#ifdef FW_BOARD_MAIN
+/* The board's table: in the board build (FW_BOARD_MAIN), and on the host with FW_KF_OPS_NATIVE
+ * (the host build of kf_nat: the board's filter code in IEEE single with a portable range check,
+ * so the table the board links is compiled and tested here too; fw_kf_ops.h). */
+#if defined(FW_BOARD_MAIN) || defined(FW_KF_OPS_NATIVE)
 FW_KF_ADAPTER(nat, WIRE_FLOAT_C3X)
-#else
+#endif
+#ifndef FW_BOARD_MAIN
 FW_KF_ADAPTER(c3x, WIRE_FLOAT_C3X)
 FW_KF_ADAPTER(f32, WIRE_FLOAT_IEEE32)
 FW_KF_ADAPTER(dbl, WIRE_FLOAT_DOUBLE)

@@ -1,6 +1,8 @@
 /*
  * fw_kf_ops.h - the filter core (kf_core.h) bound to the firmware's fw_filter_ops, one table per
- * arithmetic (C89). The board links only the native table; the host builds the other three.
+ * arithmetic (C89). The board links only the native table; the host builds the other three, and
+ * the native one too when FW_KF_OPS_NATIVE is defined (CMake's dsp_firmware_kf does: kf_nat on
+ * the host computes in IEEE single, not in the C3x's float, so the emulator does not offer it).
  *
  * fw_filter_ops.configure returns KF_OK (0) or the negative KF_E_* code (sent as ERROR BAD_CONFIG
  * detail, as a u32); step_batch returns the sum of kf's modelled C3x cycles (0 for the non-C3x variants,
@@ -28,9 +30,10 @@ typedef union fw_kf_storage {
  * generated from wire.h's field table). */
 void fw_kf_config_from_wire(const wire_configure *w, kf_config *k);
 
-#ifdef FW_BOARD_MAIN
+#if defined(FW_BOARD_MAIN) || defined(FW_KF_OPS_NATIVE)
 extern const fw_filter_ops fw_kf_ops_nat;   /* TI compiler's float = the C3x itself */
-#else
+#endif
+#ifndef FW_BOARD_MAIN
 extern const fw_filter_ops fw_kf_ops_c3x;   /* C3x arithmetic model (bit-exact board numerics) */
 extern const fw_filter_ops fw_kf_ops_f32;   /* IEEE-754 single */
 extern const fw_filter_ops fw_kf_ops_dbl;   /* host double */
