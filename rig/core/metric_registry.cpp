@@ -100,8 +100,9 @@ std::vector<MetricDef> build_registry() {
        {{"reference_rms_max", B::upper}}, 0.1});
   add({"modelled_mismatch", G::conformance, U::samples, S::whole,
        "output words that differ from the host's bit-exact model of the board's arithmetic",
-       "C3x or IEEE single model, per the board's HELLO float format; 0 = the board computed exactly what the model "
-       "says; not measured for a double board; detail `first_index`",
+       "C3x or IEEE single model of the arithmetic the scenario accepts (`[board] arithmetic`), else of the board's "
+       "HELLO float format; 0 = the board computed exactly what the model says; not measured for a double board; "
+       "detail `first_index`",
        {{"modelled_mismatch_max", B::upper}}, 0.0});
   add({"modelled_fault_flags", G::conformance, U::bitmask, S::whole,
        "numeric fault bits the bit-exact model latched on the same input",
@@ -194,8 +195,8 @@ std::vector<MetricDef> build_registry() {
        "max FILTERED.cycles / the batch size", {{"cycles_per_sample_worst_max", B::upper}}, 0.1});
   add({"cpu_budget_fraction", G::health, U::one, S::stream,
        "share of the board's instruction rate the filter uses at the scenario's sample rate, mean",
-       "cycles_per_sample x rate_hz / (cpu_hz / 2): cpu_hz from the board's HELLO, a VC33 executes one "
-       "instruction per two clocks; NaN when the board reports no clock",
+       "cycles_per_sample x rate_hz / (cpu_hz / 2): cpu_hz the bench's (`[board] clock_hz`, rig.toml "
+       "`board_clock_hz`), else the board's HELLO; a VC33 executes one instruction per two clocks; NaN without a clock",
        {{"cpu_budget_fraction_max", B::upper}}, 0.1});
   add({"cpu_budget_fraction_worst", G::health, U::one, S::stream, "as `cpu_budget_fraction`, for the worst batch",
        "cycles_per_sample_worst x rate_hz / (cpu_hz / 2)", {{"cpu_budget_fraction_worst_max", B::upper}}, 0.1});

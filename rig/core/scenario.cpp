@@ -598,7 +598,7 @@ BoardSpec read_board(TableReader& r, const fs::path& file, std::vector<Criterion
     criteria.push_back(board_criterion("board_arithmetic_mismatch", "arithmetic", line("arithmetic"), Comparator::equal, 0.0));
   }
   if (r.find("board_id")) {
-    b.board_id = r.integer_in<unsigned>("board_id", 0, 0, 0xFFFFu);
+    b.board_id = r.integer_in<std::uint32_t>("board_id", 0, 0, 0xFFFFFFFFu);  // HELLO board_id is u32
     criteria.push_back(board_criterion("board_id_mismatch", "board_id", line("board_id"), Comparator::equal, 0.0));
   }
   if (auto v = r.string("firmware_min")) {

@@ -1,9 +1,12 @@
 // `rig run scenarios/acceptance/` as a signer runs it, against every defective board `vc33-emu
-// --defect` models and both bad designs: the real rig binary, real emulator processes, a real
-// SQLite file. What must happen is read from docs/emulator.md's acceptance matrix (one row per case,
-// one column per scenario): the good board passes everything; every other case exits 1 (FAILED, not
-// an error), and in each scenario every criterion its cell names FAILS and exactly N of M fail. The
-// verdicts come from the stored criteria rows (`rig show RUN --json`), not from the console text.
+// --defect` models, an IEEE-754 board, a board that lies about its clock and both bad designs: the
+// real rig binary, real emulator processes, a real SQLite file. What must happen is read from
+// docs/emulator.md's acceptance matrix (one row per case, one column per scenario): the good board
+// passes everything; every other case exits 1 (FAILED, not an error), and in each scenario every
+// criterion its cell names FAILS and exactly N of M fail. The verdicts come from the stored criteria
+// rows (`rig show RUN --json`), not from the console text. The set draws a fresh exam every run, so
+// the matrix is stated for one seed (kMatrixSeed); FreshExam runs the good board on drawn seeds and
+// checks that `--seed` reproduces a run word for word.
 #include <gtest/gtest.h>
 
 #include <sys/wait.h>
@@ -33,6 +36,7 @@ using rig::test::run;
 using rig::test::slurp;
 
 const fs::path kSet = fs::path(RIG_SOURCE_DIR) / "scenarios/acceptance";
+constexpr const char* kMatrixSeed = "20070601";  // docs/emulator.md: "the matrix is for --seed 20070601"
 
 // One cell: what a scenario of the set says about one case.
 struct Expectation {
@@ -122,8 +126,9 @@ std::vector<std::string> set_scenarios() {
 
 // Every defect vc33-emu models (docs/emulator.md section 9), the good board and the two designs.
 const std::vector<std::string> kCases = {"good board", "constant-output", "stale", "no-update", "coefficient-bitflip",
-                                         "ieee-as-c3x", "slow", "resetting", "sporadic", "saturating",
-                                         "over-smoothing", "no filtering"};
+                                         "ieee-as-c3x", "slow", "resetting", "sporadic", "saturating", "slow:0.9",
+                                         "resetting:30001", "sporadic:1e-5", "saturating:83", "IEEE-754 board",
+                                         "clock lie", "over-smoothing", "no filtering"};
 
 std::string test_name(std::string c) {
   for (char& ch : c)
@@ -140,17 +145,26 @@ class AcceptanceSet : public ::testing::TestWithParam<std::string> {
   }
   void TearDown() override { fs::remove_all(dir_); }
 
-  // The set with only r_over_q changed: each file states it once, as `r_over_q = VALUE`.
+  // The set with only R/Q changed: each file states it once in [filter] (`r_over_q = VALUE`) and at
+  // most once as an [exam] range (`r_over_q = [LO, HI]`), which becomes [VALUE, VALUE]. The drift
+  // models the files name (../models) are copied beside the copy.
   fs::path modified_set(const std::string& assignment) {
     const fs::path out = dir_ / "set";
     fs::create_directories(out);
-    static const std::regex line(R"((^|\n)r_over_q = [^\n#]*)");
+    fs::copy(kSet.parent_path() / "models", dir_ / "models", fs::copy_options::recursive);
+    const std::string value = assignment.substr(assignment.find("= ") + 2);
+    static const std::regex scalar(R"((^|\n)r_over_q = (?!\[)[^\n#]*)"), range(R"((^|\n)r_over_q = \[[^\n#]*)");
     for (const auto& e : fs::directory_iterator(kSet)) {
       if (e.path().extension() != ".toml") continue;
-      const std::string text = slurp(e.path());
-      const auto found = std::distance(std::sregex_iterator(text.begin(), text.end(), line), std::sregex_iterator());
-      EXPECT_EQ(found, 1) << e.path() << " must state r_over_q exactly once";
-      std::ofstream(out / e.path().filename()) << std::regex_replace(text, line, "$1" + assignment + " ");
+      std::string text = slurp(e.path());
+      auto count = [&](const std::regex& re) {
+        return std::distance(std::sregex_iterator(text.begin(), text.end(), re), std::sregex_iterator());
+      };
+      EXPECT_EQ(count(scalar), 1) << e.path() << " must state [filter] r_over_q exactly once";
+      EXPECT_LE(count(range), 1) << e.path();
+      text = std::regex_replace(text, scalar, "$1r_over_q = " + value + " ");
+      text = std::regex_replace(text, range, "$1r_over_q = [" + value + ", " + value + "] ");
+      std::ofstream(out / e.path().filename()) << text;
     }
     return out;
   }
@@ -182,8 +196,8 @@ TEST_P(AcceptanceSet, RejectsByTheDocumentedCriterion) {
   else if (row->how.rfind("r_over_q = ", 0) == 0) set = modified_set(row->how).string();
   else FAIL() << "matrix row '" << row->name << "': how = '" << row->how << "'";
   const std::string db = (dir_ / "r.sqlite").string();
-  const Cmd r = run(fmt::format("{} run {} --db {} --json --emulator {}{} 2>{}", RIG_BINARY, set, db, RIG_EMULATOR, port,
-                                (dir_ / "err").string()));
+  const Cmd r = run(fmt::format("{} run {} --db {} --json --seed {} --emulator {}{} 2>{}", RIG_BINARY, set, db, kMatrixSeed,
+                                RIG_EMULATOR, port, (dir_ / "err").string()));
   bool passes = true;
   for (const auto& [s, e] : row->by_scenario) passes &= e.passes;
   ASSERT_EQ(r.code, passes ? 0 : 1) << r.out << slurp(dir_ / "err");
@@ -210,6 +224,64 @@ TEST_P(AcceptanceSet, RejectsByTheDocumentedCriterion) {
       EXPECT_TRUE(failing.count(name)) << scenario << ": " << name << " should fail; fails:" << failing_text;
   }
   EXPECT_EQ(seen.size(), row->by_scenario.size()) << "not every scenario of the set ran";
+}
+
+// The good board on exams it has never seen: two runs of the set without --seed draw other seeds
+// and other configurations for every scenario (stored), both pass, and `--seed` of one run
+// reproduces its input and output words exactly.
+TEST(FreshExam, EveryRunDrawsItsOwnAndItsSeedReproducesItWordForWord) {
+  const fs::path dir = fs::temp_directory_path() / ("rig-fresh-exam-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string db = (dir / "r.sqlite").string();
+  std::map<std::string, std::vector<nlohmann::json>> runs;  // scenario -> its runs' JSON
+  for (int i = 0; i < 2; ++i) {
+    const Cmd r = run(fmt::format("{} run {} --db {} --json --emulator {} 2>{}", RIG_BINARY, kSet.string(), db, RIG_EMULATOR,
+                                  (dir / "err").string()));
+    ASSERT_EQ(r.code, 0) << r.out << slurp(dir / "err");
+    const auto doc = nlohmann::json::parse(r.out);
+    for (const auto& run_doc : doc["runs"]) runs[run_doc["scenario"].get<std::string>()].push_back(run_doc);
+  }
+  ASSERT_EQ(runs.size(), 4u);
+  for (const auto& [scenario, pair] : runs) {
+    ASSERT_EQ(pair.size(), 2u);
+    EXPECT_EQ(pair[0]["seed_source"], "drawn") << scenario;
+    EXPECT_NE(pair[0]["seed"], pair[1]["seed"]) << scenario;
+    if (!pair[0]["exam"].empty()) {
+      EXPECT_NE(pair[0]["exam"], pair[1]["exam"]) << scenario;
+    }
+    // The seed is stored with the run (metric exam_seed, detail exact) and in the stored scenario text.
+    const Cmd show = run(fmt::format("{} show {} --db {} --json", RIG_BINARY, pair[0]["id"].get<std::int64_t>(), db));
+    ASSERT_EQ(show.code, 0);
+    bool stored = false;
+    const auto shown = nlohmann::json::parse(show.out);
+    for (const auto& m : shown["metrics"])
+      if (m["name"] == "exam_seed") stored = m["detail"]["exact"] == pair[0]["seed"];
+    EXPECT_TRUE(stored) << scenario;
+  }
+  // Reproduce filter-100hz's first run and order4-forms's second from their seeds.
+  for (const auto& [scenario, which] : {std::pair<std::string, int>{"filter-100hz", 0}, {"order4-forms", 1}}) {
+    const auto& original = runs[scenario][static_cast<std::size_t>(which)];
+    const std::string seed = std::to_string(original["seed"].get<std::uint64_t>());
+    const Cmd r = run(fmt::format("{} run {} --db {} --json --seed {} --emulator {} 2>{}", RIG_BINARY,
+                                  (kSet / (scenario + ".toml")).string(), db, seed, RIG_EMULATOR, (dir / "err").string()));
+    ASSERT_EQ(r.code, 0) << r.out << slurp(dir / "err");
+    const auto again = nlohmann::json::parse(r.out)["runs"][0];
+    EXPECT_EQ(again["seed_source"], "--seed");
+    EXPECT_EQ(again["exam"], original["exam"]) << scenario;
+    for (const char* stream : {"raw", "board"}) {
+      std::string csv[2];
+      for (int k = 0; k < 2; ++k) {
+        const auto id = (k == 0 ? original : again)["id"].get<std::int64_t>();
+        const fs::path out = dir / fmt::format("{}-{}-{}.csv", scenario, stream, k);
+        ASSERT_EQ(run(fmt::format("{} export {} --db {} --stream {} --out {}", RIG_BINARY, id, db, stream, out.string())).code, 0);
+        csv[k] = slurp(out);
+      }
+      EXPECT_GT(csv[0].size(), 1000u);
+      EXPECT_TRUE(csv[0] == csv[1]) << scenario << " " << stream << ": --seed " << seed << " did not reproduce the words";
+    }
+  }
+  fs::remove_all(dir);
 }
 
 INSTANTIATE_TEST_SUITE_P(Cases, AcceptanceSet, ::testing::ValuesIn(kCases),

@@ -8,6 +8,7 @@
 #include <set>
 #include <string>
 
+#include "drivers/board_types.hpp"
 #include "rig/core/metric_registry.hpp"
 #include "rig/core/scenario.hpp"
 #include "rig/support/errors.hpp"
@@ -67,22 +68,36 @@ TEST(Scenario, ShippedScenariosAllLoad) {
     ++count;
   }
   EXPECT_EQ(count, 6);
-  // The board-acceptance set: each file judges noise, dynamics, conformance and health at once.
+  // The board-acceptance set: together it judges noise, dynamics, conformance and health; every
+  // file holds the board bit-exact, pins the C3x arithmetic and the clock, draws its seed per run
+  // and checks the end state and the fault agreement.
   int acceptance = 0;
+  std::set<std::string> groups;
   for (const auto& e : fs::directory_iterator(fs::path(RIG_SOURCE_DIR) / "scenarios/acceptance")) {
     if (e.path().extension() != ".toml") continue;
     Scenario s = rig::core::load_scenario(e.path());
     EXPECT_EQ(s.name, e.path().stem().string());
-    EXPECT_TRUE(s.dynamics.has_value()) << s.name;
-    std::set<std::string> groups;
     for (const auto& c : s.acceptance) groups.insert(std::string(rig::core::to_string(rig::core::find_metric(c.metric)->group)));
-    for (const char* g : {"noise", "dynamics", "conformance", "health"}) EXPECT_TRUE(groups.count(g)) << s.name << ": " << g;
+    std::set<std::string> metrics;
+    for (const auto& c : s.acceptance) metrics.insert(c.metric);
     bool bit_exact = false;
     for (const auto& c : s.acceptance) bit_exact |= c.metric == "modelled_mismatch" && c.upper == 0.0;
     EXPECT_TRUE(bit_exact) << s.name;
+    ASSERT_TRUE(s.board.arithmetic.has_value()) << s.name;
+    EXPECT_EQ(*s.board.arithmetic, drivers::FloatFormat::c3x) << s.name;
+    EXPECT_TRUE(s.board.clock_hz.has_value()) << s.name;
+    EXPECT_EQ(s.source.seed_rule, rig::core::SourceSpec::SeedRule::per_run) << s.name;
+    for (const char* m : {"board_arithmetic_mismatch", "board_clock_error", "end_state_mismatch", "fault_flags_disagreement",
+                          "cycles_below_floor", "board_resets", "numeric_fault_flags"})
+      EXPECT_TRUE(metrics.count(m)) << s.name << ": " << m;
     ++acceptance;
   }
-  EXPECT_EQ(acceptance, 2);
+  for (const char* g : {"noise", "dynamics", "conformance", "health"}) EXPECT_TRUE(groups.count(g)) << g;
+  EXPECT_EQ(acceptance, 4);
+  // paper.toml reproduces the paper on the C3x too.
+  Scenario paper = rig::core::load_scenario(fs::path(RIG_SOURCE_DIR) / "scenarios/paper.toml");
+  ASSERT_TRUE(paper.board.arithmetic.has_value());
+  EXPECT_EQ(*paper.board.arithmetic, drivers::FloatFormat::c3x);
   fs::remove_all(scratch);
 }
 
@@ -143,7 +158,6 @@ TEST(Scenario, WrongTypeNamesExpectedType) {
 }
 
 TEST(Scenario, MissingFieldsAreNamed) {
-  expect_error(with("seed = 3\n", ""), {"source.seed", "required"});
   expect_error(with("name = \"t\"\n", ""), {"name", "required"});
   expect_error(with("r_over_q = 10.0\n", ""), {"filter.r_over_q", "R must be stated"});
 }
@@ -307,4 +321,142 @@ TEST(Scenario, SignalUnitAndCalibrationSplit) {
   expect_error(std::string(kValid) + "[calibration]\nsamples = 1.5\n", {"calibration.samples", "integer"});
   expect_error(with("seed = 3", "seed = 3\nunit = \"deg per s\""), {"source.unit", "letters, digits"});
   expect_error(std::string(kValid) + "[scoring]\nsettle_s = -1\n", {"scoring.settle_s", ">= 0"});
+}
+
+// ---- [board]: what the acceptance is for ----
+
+TEST(ScenarioBoard, EachStatedKeyIsACriterionBeforeTheAcceptanceTable) {
+  Scenario s = parse_scenario(std::string(kValid) + "[board]\narithmetic = \"c3x\"\nboard_id = 7\nfirmware_min = \"1.2\"\n"
+                                                    "clock_hz = 150e6\nclock_tolerance = 0.01\n", "b.toml");
+  ASSERT_TRUE(s.board.arithmetic.has_value());
+  EXPECT_EQ(*s.board.arithmetic, drivers::FloatFormat::c3x);
+  EXPECT_EQ(s.board.board_id, 7u);
+  EXPECT_EQ(s.board.firmware_min, (1u << 16) | 2u);
+  EXPECT_EQ(s.board.clock_hz, 150e6);
+  EXPECT_EQ(s.board.clock_source, "b.toml:16");
+  ASSERT_EQ(s.acceptance.size(), 5u);
+  const std::vector<std::pair<std::string, std::string>> want = {{"board_arithmetic_mismatch", "board.arithmetic"},
+                                                                 {"board_id_mismatch", "board.board_id"},
+                                                                 {"firmware_below_minimum", "board.firmware_min"},
+                                                                 {"board_clock_error", "board.clock_hz"},
+                                                                 {"variance_reduction", "variance_reduction_min"}};
+  for (std::size_t i = 0; i < want.size(); ++i) {
+    EXPECT_EQ(s.acceptance[i].metric, want[i].first);
+    EXPECT_EQ(s.acceptance[i].keys.front(), want[i].second);
+  }
+  EXPECT_EQ(s.acceptance[0].comparator, rig::core::Comparator::equal);
+  EXPECT_EQ(s.acceptance[0].upper, 0.0);
+  EXPECT_EQ(s.acceptance[0].line, 13);
+  EXPECT_EQ(s.acceptance[3].comparator, rig::core::Comparator::at_most);
+  EXPECT_EQ(s.acceptance[3].upper, 0.01);
+}
+
+TEST(ScenarioBoard, BadValuesAreNamed) {
+  const std::string base = std::string(kValid) + "[board]\n";
+  expect_error(base + "arithmetic = \"ieee\"\n", {"bad.toml:13", "board.arithmetic", "expected one of \"c3x\", \"ieee32\", \"double\""});
+  expect_error(base + "arithmetic = 1\n", {"board.arithmetic", "expected a string"});
+  expect_error(base + "firmware_min = \"1\"\n", {"board.firmware_min", "MAJOR.MINOR"});
+  expect_error(base + "firmware_min = \"70000.1\"\n", {"board.firmware_min", "0..65535"});
+  expect_error(base + "board_id = 4294967296\n", {"bad.toml:13", "board.board_id"});
+  expect_error(base + "clock_hz = 0\n", {"board.clock_hz", "> 0"});
+  expect_error(base + "clock_tolerance = 0.01\n", {"board.clock_tolerance", "needs clock_hz"});
+  expect_error(base + "arith = \"c3x\"\n", {"board.arith", "unknown key"});
+}
+
+TEST(ScenarioBoard, TheBenchsClockReplacesTheScenariosAndAddsTheCriterionOnce) {
+  Scenario s = parse_scenario(kValid, "b.toml");
+  rig::core::pin_board_clock(s, 60e6, "rig.toml:4");
+  ASSERT_EQ(s.acceptance.size(), 2u);
+  EXPECT_EQ(s.acceptance[0].metric, "board_clock_error");
+  EXPECT_EQ(s.acceptance[0].keys.front(), "board.clock_hz (rig.toml:4)");
+  EXPECT_EQ(s.board.clock_hz, 60e6);
+  rig::core::pin_board_clock(s, 75e6, "rig.toml:5");
+  EXPECT_EQ(s.acceptance.size(), 2u);
+  EXPECT_EQ(s.board.clock_hz, 75e6);
+}
+
+// ---- the seed and [exam]: a fresh exam every run ----
+
+const char* kExam = "[exam]\nforms = [\"arma\", \"steady\"]\nr_over_q = [2.0, 50.0]\np0 = [0.5, 2.0]\n"
+                    "bias = [-1.0, 1.0]\ntrend = [-1e-3, 1e-3]\ntrend2 = [0.0, 0.0]\n";
+
+TEST(ScenarioExam, AFixedSeedStaysAndNoSeedIsDrawnPerRun) {
+  Scenario fixed = parse_scenario(kValid, "b.toml");
+  EXPECT_EQ(fixed.source.seed_rule, rig::core::SourceSpec::SeedRule::fixed);
+  rig::core::draw_exam(fixed, std::nullopt);
+  EXPECT_EQ(fixed.source.seed, 3u);
+  EXPECT_EQ(fixed.drawn->seed_source, "scenario");
+  EXPECT_NE(fixed.content.find("# source.seed = 3  # scenario"), std::string::npos) << fixed.content;
+
+  const std::string open = with("seed = 3\n", "");
+  std::set<std::uint64_t> seeds;
+  for (int i = 0; i < 8; ++i) {
+    Scenario s = parse_scenario(open, "b.toml");
+    EXPECT_EQ(s.source.seed_rule, rig::core::SourceSpec::SeedRule::per_run);
+    rig::core::draw_exam(s, std::nullopt);
+    EXPECT_EQ(s.drawn->seed_source, "drawn");
+    EXPECT_GT(s.source.seed, 0u);
+    EXPECT_LT(s.source.seed, 1ull << 53);  // exact as a stored double
+    seeds.insert(s.source.seed);
+  }
+  EXPECT_EQ(seeds.size(), 8u);  // 53 random bits: a repeat has probability ~3e-15
+  Scenario given = parse_scenario(open, "b.toml");
+  rig::core::draw_exam(given, 42);
+  EXPECT_EQ(given.source.seed, 42u);
+  EXPECT_EQ(given.drawn->seed_source, "--seed");
+}
+
+TEST(ScenarioExam, TheSameSeedDrawsTheSameExamWithinItsRanges) {
+  const std::string text = std::string(kValid) + kExam;
+  std::set<std::string> forms;
+  for (std::uint64_t seed = 1; seed <= 64; ++seed) {
+    Scenario a = parse_scenario(text, "e.toml"), b = parse_scenario(text, "e.toml");
+    rig::core::draw_exam(a, seed);
+    rig::core::draw_exam(b, seed);
+    EXPECT_EQ(a.content, b.content);
+    EXPECT_EQ(a.sha256, b.sha256);
+    EXPECT_EQ(a.filter.form, b.filter.form);
+    EXPECT_EQ(a.filter.r_over_q, b.filter.r_over_q);
+    forms.insert(std::string(drivers::name(a.filter.form)));
+    EXPECT_GE(a.filter.r_over_q, 2.0);
+    EXPECT_LE(a.filter.r_over_q, 50.0);
+    EXPECT_GE(a.filter.p0, 0.5);
+    EXPECT_LE(a.filter.p0, 2.0);
+    EXPECT_GE(a.source.bias, -1.0);
+    EXPECT_LE(a.source.bias, 1.0);
+    EXPECT_EQ(a.source.trend2, 0.0);
+    EXPECT_EQ(a.drawn->values.size(), 6u);
+    // The stored text names every drawn value as TOML that reads back to the same double.
+    for (const auto& [key, value] : a.drawn->values)
+      EXPECT_NE(a.content.find("# " + key + " = " + value + "  # [exam]"), std::string::npos) << key;
+  }
+  EXPECT_EQ(forms, (std::set<std::string>{"arma", "steady"}));
+  Scenario c = parse_scenario(text, "e.toml"), d = parse_scenario(text, "e.toml");
+  rig::core::draw_exam(c, 1);
+  rig::core::draw_exam(d, 2);
+  EXPECT_NE(c.filter.r_over_q, d.filter.r_over_q);
+}
+
+TEST(ScenarioExam, LogRangesAreDrawnLogUniformly) {
+  // r_over_q in [1, 10000]: log-uniform puts half the draws below 100 (uniform: 1 %).
+  const std::string text = std::string(kValid) + "[exam]\nr_over_q = [1.0, 10000.0]\n";
+  int below = 0;
+  for (std::uint64_t seed = 1; seed <= 400; ++seed) {
+    Scenario s = parse_scenario(text, "e.toml");
+    rig::core::draw_exam(s, seed);
+    below += s.filter.r_over_q < 100.0;
+  }
+  EXPECT_GT(below, 150);  // binomial(400, 0.5): 200 +- 10; 150 is 5 sigma out
+  EXPECT_LT(below, 250);
+}
+
+TEST(ScenarioExam, BadEnvelopesAreNamed) {
+  expect_error(std::string(kValid) + "[exam]\nforms = [\"kalman\"]\n", {"bad.toml:13", "exam.forms", "filter forms (\"paper\", \"arma\" or \"steady\")"});
+  expect_error(std::string(kValid) + "[exam]\nforms = []\n", {"exam.forms", "states no form"});
+  expect_error(std::string(kValid) + "[exam]\nr_over_q = [5.0, 1.0]\n", {"exam.r_over_q", "0 < lo <= hi"});
+  expect_error(std::string(kValid) + "[exam]\np0 = [0.0, 1.0]\n", {"exam.p0", "0 < lo <= hi"});
+  expect_error(std::string(kValid) + "[exam]\nbias = [1.0]\n", {"exam.bias", "[lo, hi]"});
+  expect_error(std::string(kValid) + "[exam]\nseed = 3\n", {"exam.seed", "unknown key"});
+  expect_error(with("r_over_q = 10.0\n", "r = 1e-6\n") + "[exam]\nr_over_q = [1.0, 2.0]\n",
+               {"exam.r_over_q", "r_rule is \"value\""});
 }
