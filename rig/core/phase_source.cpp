@@ -103,6 +103,20 @@ void check_board_range(const SourceRecord& src) {
                                first, src.measured[first], src.unit, outside));
 }
 
+// [board] full_scale: the front end's range. A scenario whose record leaves it asks the board for
+// something no board of that kind measures: refused, as the C3x range is.
+void check_full_scale(const Scenario& sc, const SourceRecord& src) {
+  if (!sc.board.full_scale) return;
+  const double fs = *sc.board.full_scale;
+  std::size_t outside = 0, first = 0;
+  for (std::size_t k = 0; k < src.measured.size(); ++k)
+    if (std::abs(src.measured[k]) > fs && outside++ == 0) first = k;
+  if (outside == 0) return;
+  throw PhaseError(Phase::source, fmt::format("sample {} is {} {}: beyond the board's full scale ([board] full_scale = "
+                                              "+-{:g} {}); {} sample(s) beyond it in all",
+                                              first, src.measured[first], src.unit, fs, src.unit, outside));
+}
+
 }  // namespace
 
 double Truth::at(std::size_t k, double rate_hz, double signal) const {
@@ -158,6 +172,7 @@ SourceRecord source_phase(const Scenario& sc) {
   for (std::size_t k = 0; k < src.measured.size(); ++k) src.measured[k] += src.signal[k];
   check_run_length(sc, src);
   check_board_range(src);
+  check_full_scale(sc, src);
   return src;
 }
 

@@ -608,6 +608,7 @@ BoardSpec read_board(TableReader& r, const fs::path& file, std::vector<Criterion
     b.firmware_min_text = *v;
     criteria.push_back(board_criterion("firmware_below_minimum", "firmware_min", line("firmware_min"), Comparator::equal, 0.0));
   }
+  if (r.find("full_scale")) b.full_scale = r.positive_at_most("full_scale", 0.0, 3.4e38);
   b.clock_tolerance = r.positive_at_most("clock_tolerance", 1e-3, 0.5);
   if (r.find("clock_hz")) {
     b.clock_hz = r.positive_at_most("clock_hz", 0.0, 1e12);

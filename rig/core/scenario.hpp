@@ -138,6 +138,9 @@ struct BoardSpec {
   std::optional<double> clock_hz;
   std::string clock_source;                        // "FILE:LINE" or rig.toml's
   double clock_tolerance = 1e-3;
+  // The front end's range, +-full_scale in the signal unit: the source phase refuses a record that
+  // leaves it, and the exam drives inputs close to it (order4-forms: 95 %).
+  std::optional<double> full_scale;
 };
 
 // [exam]: what a run varies, drawn from its seed within the stated envelope (docs/scenarios.md,

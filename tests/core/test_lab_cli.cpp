@@ -589,3 +589,44 @@ TEST_F(LabCli, ProgressLineOnATerminalShowsEveryJobAndTheModelFit) {
   Cmd piped = run(inner + " 2>&1");
   EXPECT_EQ(piped.out.find("(model fit)"), std::string::npos);
 }
+
+// rig.toml's board_clock_hz: the bench states its board's clock; HELLO must agree (board.clock_hz
+// joins the criteria), a named port's wins over the file's, and a bad value names file:line.
+TEST_F(LabCli, TheBenchsBoardClockIsACriterionAndItsBudget) {
+  const fs::path sc = passing("clocked");
+  const fs::path cfg = dir_ / "rig.toml";
+  auto run_with = [&](const std::string& toml, const std::string& port) {
+    std::ofstream(cfg) << toml;
+    return run(fmt::format("RIG_CONFIG={} RIG_DB= RIG_PORT= {} run {} --db {} --json --emulator {}{} 2>&1", cfg.string(),
+                           RIG_BINARY, sc.string(), db_, RIG_EMULATOR, port));
+  };
+  auto criterion = [&](const Cmd& c, const std::string& metric) {
+    const auto doc = nlohmann::json::parse(c.out.substr(c.out.find('{')));
+    const auto id = doc["runs"][0]["id"].get<std::int64_t>();
+    const Cmd show = run(rig_plain(fmt::format("show {} --db {} --json", id, db_)));
+    const auto shown = nlohmann::json::parse(show.out);
+    for (const auto& c2 : shown["criteria"])
+      if (c2["metric"] == metric) return c2;
+    return nlohmann::json();
+  };
+  Cmd c = run_with("board_clock_hz = 150e6\n", "");  // the emulator's clock
+  ASSERT_EQ(c.code, 0) << c.out;
+  auto k = criterion(c, "board_clock_error");
+  ASSERT_FALSE(k.is_null()) << c.out;
+  EXPECT_TRUE(k["pass"].get<bool>());
+  EXPECT_NE(k["keys"].get<std::string>().find("rig.toml:1"), std::string::npos) << k;
+  c = run_with("board_clock_hz = 75e6\n", "");  // the bench says 75 MHz: the board's 150 MHz is a lie
+  ASSERT_EQ(c.code, 1) << c.out;
+  k = criterion(c, "board_clock_error");
+  EXPECT_FALSE(k["pass"].get<bool>());
+  EXPECT_DOUBLE_EQ(k["value"].get<double>(), 1.0);
+  // A named port's clock wins over the file's.
+  c = run_with("board_clock_hz = 75e6\n[ports.bench]\nport = \"emulator\"\nboard_clock_hz = 150e6\n", " --port bench");
+  EXPECT_EQ(c.code, 0) << c.out;
+  c = run_with("board_clock_hz = \"fast\"\n", "");
+  EXPECT_EQ(c.code, 2);
+  EXPECT_NE(c.out.find("rig.toml:1: board_clock_hz: expected a number of Hz"), std::string::npos) << c.out;
+  c = run_with("board_clock_hz = -1\n", "");
+  EXPECT_EQ(c.code, 2);
+  EXPECT_NE(c.out.find("must be a clock in Hz"), std::string::npos) << c.out;
+}

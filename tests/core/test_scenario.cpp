@@ -10,6 +10,7 @@
 
 #include "drivers/board_types.hpp"
 #include "rig/core/metric_registry.hpp"
+#include "rig/core/phases.hpp"
 #include "rig/core/scenario.hpp"
 #include "rig/support/errors.hpp"
 #include "../common/shared_record.hpp"
@@ -459,4 +460,21 @@ TEST(ScenarioExam, BadEnvelopesAreNamed) {
   expect_error(std::string(kValid) + "[exam]\nseed = 3\n", {"exam.seed", "unknown key"});
   expect_error(with("r_over_q = 10.0\n", "r = 1e-6\n") + "[exam]\nr_over_q = [1.0, 2.0]\n",
                {"exam.r_over_q", "r_rule is \"value\""});
+}
+
+TEST(ScenarioBoard, FullScaleRefusesARecordThatLeavesIt) {
+  // The paper's 2.49 deg/s bias beyond a +-2 deg/s front end: the source phase refuses the run.
+  Scenario s = parse_scenario(std::string(kValid) + "[board]\nfull_scale = 2.0\n", "b.toml");
+  rig::core::draw_exam(s, std::nullopt);
+  s.source.bias = 2.4899;
+  try {
+    (void)rig::core::source_phase(s);
+    FAIL() << "a record beyond the full scale was accepted";
+  } catch (const rig::core::PhaseError& e) {
+    EXPECT_NE(std::string(e.what()).find("beyond the board's full scale ([board] full_scale = +-2 deg/s)"), std::string::npos)
+        << e.what();
+  }
+  s.board.full_scale = 300.0;
+  EXPECT_NO_THROW((void)rig::core::source_phase(s));
+  expect_error(std::string(kValid) + "[board]\nfull_scale = -1\n", {"board.full_scale", "> 0"});
 }
