@@ -148,6 +148,7 @@ bool ControlRequest::on_frame(int rc, const wire_frame& f) {
   } else if (auto hello = boot_hello(f)) {
     if (hello->proto_version != WIRE_PROTOCOL_VERSION) error_ = version_mismatch(hello->proto_version);
     boot_count_ = hello->boot_count;
+    ++boot_hellos_;
   } else {
     ++unexpected_;
   }
@@ -411,10 +412,14 @@ void StreamProtocol::on_frame(const wire_frame& f, LinkTime now) {
     case WIRE_NAK: on_nak(f, rec); return;
     case WIRE_ERROR: on_error(f, rec); return;
     case WIRE_HELLO:
+      // Only a board that has just booted sends a seq-0 HELLO (the handshake drained the one of
+      // its power-on): a reboot, also when its boot_count did not move (a counter that is not kept
+      // across a reset must not hide one).
       if (auto hello = boot_hello(f)) {
-        if (hello->boot_count != boot_count_)
-          board_reset(fmt::format("unsolicited boot HELLO, boot_count {} -> {}", boot_count_, hello->boot_count),
-                      hello->boot_count);
+        board_reset(hello->boot_count != boot_count_
+                        ? fmt::format("unsolicited boot HELLO, boot_count {} -> {}", boot_count_, hello->boot_count)
+                        : fmt::format("unsolicited boot HELLO, boot_count {} unchanged", boot_count_),
+                    hello->boot_count);
         return;
       }
       break;

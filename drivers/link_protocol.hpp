@@ -131,6 +131,8 @@ class ControlRequest {
   std::uint64_t unexpected_frames() const noexcept { return unexpected_; }
   // boot_count of an unsolicited boot HELLO seen meanwhile (the board rebooted between runs).
   std::optional<std::uint32_t> boot_count_seen() const noexcept { return boot_count_; }
+  // How many boot HELLOs arrived meanwhile: each is a reboot, whatever boot_count it carries.
+  unsigned boot_hellos() const noexcept { return boot_hellos_; }
 
  private:
   wire_frame frame_;
@@ -138,6 +140,7 @@ class ControlRequest {
   std::vector<std::uint16_t> seqs_;
   std::optional<wire_frame> reply_;
   std::optional<Error> error_;
+  unsigned boot_hellos_ = 0;
   std::uint64_t unexpected_ = 0;
   std::optional<std::uint32_t> boot_count_;
 };

@@ -84,6 +84,7 @@ Expected<wire_frame, Error> LinkSession::request(const wire_frame& frame, const 
     if (!rc) failure = rc.error();
   }
   traffic_.unexpected_frames += req.unexpected_frames();
+  boot_hellos_ += req.boot_hellos();
   if (req.boot_count_seen() && have_board_) board_.boot_count = *req.boot_count_seen();  // a reboot between runs
   if (failure) return unexpected(*failure);
   if (req.done()) return req.result();

@@ -83,6 +83,8 @@ class LinkSession {
                                     const ProgressFn& progress = {});
 
   const BoardInfo& board() const noexcept { return board_; }
+  // Boot HELLOs (seq 0) control requests have met since the session began: a reboot each.
+  std::uint64_t boot_hellos_seen() const noexcept { return boot_hellos_; }
   const SessionOptions& options() const noexcept { return opt_; }
 
  private:
@@ -106,6 +108,7 @@ class LinkSession {
   FrameDecoder decoder_;
   SeqCounter seq_;
   Traffic traffic_{};
+  std::uint64_t boot_hellos_ = 0;
   spdlog::logger& log_;
 };
 

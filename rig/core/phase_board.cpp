@@ -135,7 +135,9 @@ Capture stream_phase(BoardLink& link, const Plan& plan, const drivers::ProgressF
     // The latched fault bits as the board holds them at the end (ERROR NUMERIC reports only the
     // first latch of a run).
     cap.boot_count_before_status = link.session->board().boot_count;
+    const std::uint64_t hellos_before = link.session->boot_hellos_seen();
     auto status = link.session->status();
+    cap.boot_hello_at_end = link.session->boot_hellos_seen() != hellos_before;
     if (!status) fail(Phase::stream, "STATUS after the stream", status.error());
     cap.end_fault_flags = status.value().fault_flags;
     cap.end_status = status.value();

@@ -648,7 +648,8 @@ void score_health(const ScoreInput& in, MetricSheet& sheet) {
   }
   // A reboot after the last reply is a reset too: the STATUS asked after the stream carries
   // another boot_count than the link held.
-  const bool rebooted_at_end = in.capture.end_status && in.capture.end_status->boot_count != in.capture.boot_count_before_status;
+  const bool rebooted_at_end = in.capture.boot_hello_at_end ||
+                               (in.capture.end_status && in.capture.end_status->boot_count != in.capture.boot_count_before_status);
   sheet.add("board_resets", static_cast<double>(ls.board_resets + (rebooted_at_end ? 1 : 0)),
             {{"during_stream", ls.board_resets}, {"after_last_reply", rebooted_at_end}});
   score_end_state(in, sheet);

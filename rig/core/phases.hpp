@@ -227,6 +227,7 @@ struct Capture {
   std::optional<drivers::BoardStatus> end_status;
   std::uint32_t boot_count_before_status = 0;
   std::uint32_t boot_count_at_start = 0;         // HELLO's, before the first sample
+  bool boot_hello_at_end = false;                // a boot HELLO (seq 0) arrived while asking that STATUS
   nlohmann::json link_json;                      // stats, fault-injection counters, events
 };
 // Throws PhaseError(stream) for a link failure; a board that reboots more often than the link

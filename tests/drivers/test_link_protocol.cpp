@@ -488,9 +488,6 @@ TEST(StreamProtocol, UnsolicitedBootHelloWithANewBootCountIsAReset) {
   Stream r(plan(10, 4), 100);
   r.send(T0);
   r.proto.on_frame(filtered(1, r.in, 0, 10), at(1));
-  r.proto.on_frame(hello(0, 1), at(2));  // the boot HELLO of the boot the handshake saw: no news
-  EXPECT_EQ(r.proto.state(), StreamState::running);
-  EXPECT_EQ(r.proto.stats(at(2)).unexpected_frames, 0u);
   r.proto.on_frame(hello(0, 2), at(3));
   ASSERT_EQ(r.proto.state(), StreamState::failed);
   EXPECT_EQ(r.proto.error()->kind, ErrorKind::board_reset);
@@ -507,6 +504,22 @@ TEST(StreamProtocol, UnsolicitedBootHelloWithANewBootCountIsAReset) {
   EXPECT_FALSE(r.proto.next_transmission(at(4)));
   r.proto.on_frame(filtered(2, r.in, 10, 10), at(4));
   EXPECT_EQ(r.proto.samples_done(), 10u);
+}
+
+// The line is an ordered byte stream: whatever the board sent before its HELLO reply arrived before
+// it, so a boot HELLO during the stream is a new boot, also when its boot_count did not move (a
+// board whose counter is not kept across a reset must not hide the reboot).
+TEST(StreamProtocol, UnsolicitedBootHelloWithTheSameBootCountIsAResetToo) {
+  Stream r(plan(10, 4), 100);
+  r.send(T0);
+  r.proto.on_frame(filtered(1, r.in, 0, 10), at(1));
+  r.proto.on_frame(hello(0, 1), at(2));
+  ASSERT_EQ(r.proto.state(), StreamState::failed);
+  EXPECT_EQ(r.proto.error()->kind, ErrorKind::board_reset);
+  const LinkStats s = r.proto.stats(at(2));
+  EXPECT_EQ(s.board_resets, 1u);
+  ASSERT_EQ(s.events.size(), 1u);
+  EXPECT_EQ(s.events[0], "board reset detected at sample index 10 (unsolicited boot HELLO, boot_count 1 unchanged)");
 }
 
 TEST(StreamProtocol, ErrorNotConfiguredIsAReset) {
