@@ -62,6 +62,8 @@ nlohmann::json LinkStats::to_json() const {
       {"overrun_deadline_ms", overrun_deadline_ms},
       {"overruns", overruns},
       {"worst_lateness_ms", worst_lateness_ms},
+      {"link_overruns", link_overruns},
+      {"link_worst_lateness_ms", link_worst_lateness_ms},
   };
   if (!events.empty()) j["events"] = events;
   return j;
@@ -210,6 +212,7 @@ StreamProtocol::StreamProtocol(StreamPlan plan, std::span<const std::uint32_t> i
       start_(now),
       attempt_start_(now),
       last_progress_(now),
+      progress_from_(now),
       silence_from_(now) {
   plan_.batch_samples = std::clamp(plan_.batch_samples, 1u, static_cast<unsigned>(WIRE_MAX_SAMPLES));
   plan_.window_frames = std::clamp(plan_.window_frames, 1u, static_cast<unsigned>(WIRE_REPLY_CACHE));
@@ -257,12 +260,13 @@ std::optional<Transmission> StreamProtocol::next_transmission(LinkTime now) {
   if (b == batches_.size()) return std::nullopt;
   Batch& batch = batches_[b];
   if (batch.sends == 0 && now < due_time(b)) return std::nullopt;  // paced: not yet (resends are due at once)
-  if (!awaiting_reply()) silence_from_ = now;  // the link timer runs only while a reply is awaited
+  if (!awaiting_reply()) silence_from_ = progress_from_ = now;  // the link and progress timers run only while a reply is awaited
   batch.state = Batch::in_flight;
   if (++batch.sends > 1) ++stats_.retransmits;
   Transmission t;
   t.seq = seqs_.next();
   t.txn = tx_count_++;
+  if (batch.sends == 1) batch.first_txn = t.txn;
   t.first_index = samples_through(b);
   t.count = count_of(b);
   batch.last_txn = t.txn;
@@ -293,6 +297,7 @@ LinkTime StreamProtocol::next_deadline() const {
   LinkTime t = LinkTime::max();
   if (plan_.run_timeout_ms > 0) t = plus_ms(start_, plan_.run_timeout_ms);
   if (awaiting_reply()) t = std::min(t, plus_ms(silence_from_, plan_.link_timeout_ms));
+  if (awaiting_reply() && plan_.progress_timeout_ms > 0) t = std::min(t, plus_ms(progress_from_, plan_.progress_timeout_ms));
   const Batch& b = batches_[base_];
   if (b.state == Batch::in_flight) t = std::min(t, plus_ms(std::max(b.sent, last_progress_), rto_.rto_ms()));
   return t;
@@ -357,7 +362,9 @@ void StreamProtocol::restart(LinkTime now, std::uint32_t boot_count) {
   base_ = 0;
   rewind_floor_ = tx_count_;
   tx_.clear();  // replies to the last attempt's transmissions are no output of this one
-  attempt_start_ = last_progress_ = silence_from_ = now;
+  attempt_start_ = last_progress_ = progress_from_ = silence_from_ = now;
+  prev_link_delayed_ = false;
+  prev_late_ms_ = 0;
   state_ = StreamState::running;
 }
 
@@ -397,6 +404,15 @@ void StreamProtocol::on_tick(LinkTime now) {
     fail(ErrorKind::timeout, fmt::format("board stopped answering: no valid frame for {} ms; output complete through "
                                          "sample index {} of {}{}; link {}",
                                          plan_.link_timeout_ms, samples_done(), in_.size(), malformed_note(), plan_.link));
+  }
+  // The board answers (or the link timer would have fired) but the output does not grow: NAKs,
+  // duplicates or replies the link keeps breaking. Bounded by progress, not by the run's length,
+  // so a slow line or a slow board within its budget always finishes.
+  if (plan_.progress_timeout_ms > 0 && awaiting_reply() && ms_between(progress_from_, now) > plan_.progress_timeout_ms) {
+    fail(ErrorKind::timeout, fmt::format("no progress: no new output for {} ms; output complete through sample index {} "
+                                         "of {} ({} retransmissions so far){}; link {}",
+                                         plan_.progress_timeout_ms, samples_done(), in_.size(), stats_.retransmits,
+                                         malformed_note(), plan_.link));
   }
 }
 
@@ -469,20 +485,19 @@ void StreamProtocol::on_filtered(const wire_frame& f, const TxRecord* rec, LinkT
   if (batches_[batch].state == Batch::done) {
     ++stats_.duplicates;
   } else {
-    batches_[batch].state = Batch::done;
+    Batch& done = batches_[batch];
+    done.state = Batch::done;
+    // Delivered by the reply to a later transmission: the first one, or its reply, was lost.
+    done.resent_delivery = rec->batch != batch || rec->txn != done.first_txn;
+    if (plan_.pacing_samples_per_s > 0) done.late_ms = ms_between(due_time(batch), now);
     std::copy_n(m.words, m.count, out_.begin() + static_cast<std::ptrdiff_t>(m.first_index));
     stats_.samples += m.count;
     cycles_sum_ += m.cycles;
     ++cycles_n_;
     stats_.board_cycles_per_batch_max = std::max<std::uint32_t>(stats_.board_cycles_per_batch_max, m.cycles);
-    if (plan_.pacing_samples_per_s > 0) {
-      const double late_ms = ms_between(due_time(batch), now);
-      stats_.worst_lateness_ms = std::max(stats_.worst_lateness_ms, late_ms);
-      if (late_ms > plan_.overrun_deadline_ms) ++stats_.overruns;
-    }
     const std::size_t old_base = base_;
-    while (base_ < batches_.size() && batches_[base_].state == Batch::done) ++base_;
-    if (base_ != old_base) last_progress_ = now;
+    while (base_ < batches_.size() && batches_[base_].state == Batch::done) judge_lateness(base_++);
+    if (base_ != old_base) last_progress_ = progress_from_ = now;
     if (base_ == batches_.size()) state_ = StreamState::complete;
   }
   // The board answers in order: a reply to transmission t means every earlier transmission
@@ -490,6 +505,27 @@ void StreamProtocol::on_filtered(const wire_frame& f, const TxRecord* rec, LinkT
   // from its cache) instead of waiting for their timers.
   for (std::size_t i = base_; i < window_end(); ++i)
     if (batches_[i].state == Batch::in_flight && batches_[i].last_txn < rec->txn) batches_[i].state = Batch::pending;
+}
+
+// In index order: a batch is judged once the output up to it is contiguous. With go-back-N a batch
+// behind a repaired one waits for the repair (the board answers in order), and the backlog then
+// drains: each batch less late than the one before. So the link's blame passes from a batch
+// delivered by a retransmission to the batches after it while their lateness falls; a batch later
+// than the one before it was held by the board (or a host that did not send it in time), not by
+// the repair.
+void StreamProtocol::judge_lateness(std::size_t b) {
+  if (plan_.pacing_samples_per_s <= 0) return;
+  const Batch& x = batches_[b];
+  const bool link = x.resent_delivery || (prev_link_delayed_ && x.late_ms < prev_late_ms_);
+  if (link) {
+    stats_.link_worst_lateness_ms = std::max(stats_.link_worst_lateness_ms, x.late_ms);
+    if (x.late_ms > plan_.overrun_deadline_ms) ++stats_.link_overruns;
+  } else {
+    stats_.worst_lateness_ms = std::max(stats_.worst_lateness_ms, x.late_ms);
+    if (x.late_ms > plan_.overrun_deadline_ms) ++stats_.overruns;
+  }
+  prev_link_delayed_ = link;
+  prev_late_ms_ = x.late_ms;
 }
 
 void StreamProtocol::on_nak(const wire_frame& f, const TxRecord* rec) {

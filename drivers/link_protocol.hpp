@@ -53,9 +53,17 @@ struct LinkStats {
   // Pacing (SessionOptions::pacing_samples_per_s; all 0 when unpaced). A batch is due at
   // first_index / rate after the (re)start; its lateness is when its first FILTERED arrived minus
   // that due time; an overrun is a batch later than overrun_deadline_ms (the deadline used).
+  // Blame (docs/link.md "Pacing"): a batch is delayed by the link when the reply that delivered it
+  // answered a retransmission (its first transmission or its reply was lost), or when it follows
+  // such a batch in order and is less late than the batch before it (the backlog the repair left
+  // draining). Late batches the link delayed are link_overruns; the rest are the board's overruns.
+  // worst_lateness_ms is over the batches the link did not delay, link_worst_lateness_ms over those
+  // it did.
   double pacing_samples_per_s = 0, overrun_deadline_ms = 0;
   std::uint64_t overruns = 0;
   double worst_lateness_ms = 0;
+  std::uint64_t link_overruns = 0;
+  double link_worst_lateness_ms = 0;
   // What happened, in order: "board reset detected at sample index 7992 (...); reconfigured,
   // RESET, restarted from sample 0", "board latched numeric fault flags 0x... at ...".
   std::vector<std::string> events;
@@ -151,7 +159,10 @@ struct StreamPlan {
   int max_transmissions = 16;
   double frame_timeout_ms = 1000, min_frame_timeout_ms = 40;
   bool adaptive_timeout = true;
-  int link_timeout_ms = 3000, run_timeout_ms = 0;
+  int link_timeout_ms = 3000;
+  // No new output (samples_done not growing) for this long while a reply is awaited: fail. 0 = none.
+  int progress_timeout_ms = 0;
+  int run_timeout_ms = 0;  // an absolute cap on the whole stream; 0 = none
   double pacing_samples_per_s = 0;  // 0 = unpaced
   double overrun_deadline_ms = 0;   // 0 = the window's span: window_frames * batch_samples / rate
   bool restart_on_board_reset = false;
@@ -179,7 +190,7 @@ struct Transmission {
 // Streaming SAMPLES through the board with go-back-N (docs/protocol.md 7, docs/link.md):
 // up to window_frames batches in flight, every transmission with its own seq, duplicate
 // FILTERED dropped, in-order replies proving earlier losses, NAK GAP rewinds, the retransmit
-// timer, reset detection, the link and run timeouts, and pacing.
+// timer, reset detection, the link, progress and run timeouts, and pacing.
 class StreamProtocol {
  public:
   // `input` and `output` (same size) must outlive the object; output words are written as
@@ -200,7 +211,7 @@ class StreamProtocol {
   // When next_transmission can next yield something without any other input: now-or-earlier
   // if it can now, a pacing due time, or LinkTime::max() (waits for a reply or a timer).
   LinkTime next_transmission_time() const;
-  // When on_tick next has something to do (retransmit, link or run timeout); LinkTime::max() if
+  // When on_tick next has something to do (retransmit, link, progress or run timeout); LinkTime::max() if
   // no timer runs.
   LinkTime next_deadline() const;
 
@@ -226,8 +237,10 @@ class StreamProtocol {
     enum State : std::uint8_t { pending, in_flight, done };
     State state = pending;
     int sends = 0;
-    std::uint64_t last_txn = 0;
+    std::uint64_t first_txn = 0, last_txn = 0;
     LinkTime sent{};
+    bool resent_delivery = false;  // done by the reply to a transmission other than its first
+    double late_ms = 0;            // paced: when its first FILTERED arrived minus its due time
   };
   struct TxRecord {
     std::size_t batch;
@@ -245,6 +258,9 @@ class StreamProtocol {
   void fail(ErrorKind kind, std::string message);
   void board_reset(const std::string& why, std::uint32_t new_boot_count);
   void on_filtered(const wire_frame& f, const TxRecord* rec, LinkTime now);
+  // Paced: counts batch b's lateness as the board's or the link's, in index order (as the output
+  // becomes contiguous).
+  void judge_lateness(std::size_t b);
   // A FILTERED reply to one of this attempt's transmissions that does not fit it: counted, and
   // kMalformedRepliesInARow of them with no good reply between fail the stream at once (a CRC-
   // valid frame that does not fit is a board bug, not line noise, and retrying will not help).
@@ -271,6 +287,9 @@ class StreamProtocol {
   std::unordered_map<std::uint16_t, TxRecord> tx_;
   LinkTime start_, attempt_start_;
   LinkTime last_progress_;  // base_ last advanced (RFC 6298 5.3)
+  LinkTime progress_from_;  // the later of last_progress_ and the send that started a wait for replies
+  bool prev_link_delayed_ = false;  // judge_lateness: the batch before was delayed by the link
+  double prev_late_ms_ = 0;
   LinkTime silence_from_;   // last valid frame, or the send that started a wait for replies
 
   LinkStats stats_;

@@ -171,6 +171,7 @@ StreamPlan LinkSession::stream_plan() const {
   p.min_frame_timeout_ms = opt_.min_frame_timeout_ms;
   p.adaptive_timeout = opt_.adaptive_timeout;
   p.link_timeout_ms = opt_.link_timeout_ms;
+  p.progress_timeout_ms = opt_.progress_timeout_ms;
   p.run_timeout_ms = opt_.run_timeout_ms;
   p.pacing_samples_per_s = opt_.pacing_samples_per_s;
   p.overrun_deadline_ms = opt_.overrun_deadline_ms;

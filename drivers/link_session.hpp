@@ -42,6 +42,7 @@ struct SessionOptions {
   bool adaptive_timeout = true;      // timeout = smoothed RTT + 4 * RTT deviation (RFC 6298 style)
   int max_transmissions = 16;        // of one batch before the board is declared unresponsive
   int link_timeout_ms = 3000;        // no valid frame from the board this long while waiting: fail
+  int progress_timeout_ms = 0;       // no new output this long while a reply is awaited: fail; 0 = none
   int run_timeout_ms = 0;            // overall deadline of one stream() call; 0 = none
   int write_timeout_ms = 2000;       // one frame write may block this long
   bool restart_on_board_reset = false;  // reconfigure + RESET + restart from sample 0 (reported)

@@ -482,6 +482,62 @@ TEST(StreamProtocol, RunTimeoutIsAnOverallDeadline) {
             "run timeout: 2000 ms elapsed with output complete through sample index 30; link test line");
 }
 
+TEST(StreamProtocol, ProgressTimeoutWhenTheBoardAnswersButTheOutputDoesNotGrow) {
+  StreamPlan p = plan(10, 2);
+  p.progress_timeout_ms = 500;
+  p.max_transmissions = 1000;
+  Stream r(p, 100);
+  auto sent = r.send(T0);
+  // Every window is answered with NAK GAP 0: the board is alive (the link timer keeps resting),
+  // but batch 0 never gets through.
+  for (int k = 0; k < 5; ++k) {
+    r.proto.on_frame(nak(sent.back().seq, WIRE_NAK_GAP, 0), at(50 + 100 * k));
+    sent = r.send(at(50 + 100 * k));
+    ASSERT_EQ(r.firsts(sent), (Firsts{0, 10}));
+  }
+  EXPECT_EQ(r.proto.next_deadline(), at(500));  // from the start of the wait, not from the last frame
+  r.proto.on_tick(at(500));
+  EXPECT_EQ(r.proto.state(), StreamState::running);
+  r.proto.on_tick(at(500.5));
+  ASSERT_EQ(r.proto.state(), StreamState::failed);
+  EXPECT_EQ(r.proto.error()->kind, ErrorKind::timeout);
+  EXPECT_EQ(r.proto.error()->message,
+            "no progress: no new output for 500 ms; output complete through sample index 0 of 100 "
+            "(10 retransmissions so far); link test line");
+}
+
+TEST(StreamProtocol, ProgressTimeoutRestartsWithEveryAdvanceHoweverLongTheRun) {
+  StreamPlan p = plan(10, 1);
+  p.progress_timeout_ms = 500;
+  Stream r(p, 100);
+  // A batch every 400 ms: 4 s in all, eight times the bound, and never a stall.
+  for (int k = 0; k < 10; ++k) {
+    const auto t = r.send(at(400 * k));
+    ASSERT_EQ(t.size(), 1u);
+    EXPECT_EQ(r.proto.next_deadline(), at(400 * k + 500));
+    r.proto.on_tick(at(400 * k + 399));
+    ASSERT_EQ(r.proto.state(), StreamState::running);
+    r.proto.on_frame(filtered(t[0].seq, r.in, t[0].first_index, 10), at(400 * k + 400));
+  }
+  EXPECT_EQ(r.proto.state(), StreamState::complete);
+}
+
+TEST(StreamProtocol, ProgressTimerRestsWhileNoReplyIsAwaited) {
+  StreamPlan p = plan(10, 4);
+  p.pacing_samples_per_s = 10;  // a batch every second
+  p.progress_timeout_ms = 500;
+  Stream r(p, 20);
+  r.send(T0);
+  r.proto.on_frame(filtered(1, r.in, 0, 10), at(5));
+  r.proto.on_tick(at(900));
+  EXPECT_EQ(r.proto.state(), StreamState::running);
+  r.send(at(1000));  // batch 1: the wait starts now
+  EXPECT_EQ(r.proto.next_deadline(), at(1500));
+  r.proto.on_tick(at(1500.5));
+  ASSERT_EQ(r.proto.state(), StreamState::failed);
+  EXPECT_NE(r.proto.error()->message.find("no progress"), std::string::npos) << r.proto.error()->message;
+}
+
 // ---- board resets ------------------------------------------------------------------------------
 
 TEST(StreamProtocol, UnsolicitedBootHelloWithANewBootCountIsAReset) {
@@ -687,6 +743,96 @@ TEST(StreamProtocol, StatedOverrunDeadline) {
   const LinkStats s = r.proto.stats(at(4));
   EXPECT_EQ(s.overruns, 1u);
   EXPECT_DOUBLE_EQ(s.overrun_deadline_ms, 3);
+}
+
+// ---- blame: late because of the link, or because of the board ----------------------------------
+
+TEST(StreamProtocol, LateBatchesTheRepairDelayedAreTheLinks) {
+  StreamPlan p = plan(10, 2);
+  p.pacing_samples_per_s = 1000;  // batch k due at 10 k ms; deadline 2 x 10 / 1000 s = 20 ms
+  Stream r(p, 40);
+  ASSERT_EQ(r.firsts(r.send(T0)), (Firsts{0}));       // batch 0, seq 1
+  ASSERT_EQ(r.firsts(r.send(at(10))), (Firsts{10}));  // batch 1, seq 2
+  r.proto.on_frame(nak(2, WIRE_NAK_GAP, 0), at(11));  // the board never got batch 0
+  const auto resent = r.send(at(11));                 // go-back-N: seqs 3 and 4
+  ASSERT_EQ(r.firsts(resent), (Firsts{0, 10}));
+  r.proto.on_frame(filtered(resent[0].seq, r.in, 0, 10), at(40));   // batch 0: 40 ms late, by a resend
+  const auto b2 = r.send(at(40));
+  ASSERT_EQ(r.firsts(b2), (Firsts{20}));                             // due at 20, held by the full window
+  r.proto.on_frame(filtered(resent[1].seq, r.in, 10, 10), at(41));  // batch 1: 31 ms late, by a resend
+  const auto b3 = r.send(at(41));
+  ASSERT_EQ(r.firsts(b3), (Firsts{30}));
+  // Batch 2 went out once, but behind the repair: 22 ms late, less than batch 1's 31: the backlog.
+  r.proto.on_frame(filtered(b2[0].seq, r.in, 20, 10), at(42));
+  r.proto.on_frame(filtered(b3[0].seq, r.in, 30, 10), at(43));  // 13 ms: on time
+  ASSERT_EQ(r.proto.state(), StreamState::complete);
+  const LinkStats s = r.proto.stats(at(43));
+  EXPECT_EQ(s.link_overruns, 3u);
+  EXPECT_EQ(s.overruns, 0u);
+  EXPECT_DOUBLE_EQ(s.link_worst_lateness_ms, 40);
+  EXPECT_DOUBLE_EQ(s.worst_lateness_ms, 0);  // no batch the link left alone was late at all
+  EXPECT_EQ(s.to_json()["link_overruns"], 3);
+  EXPECT_EQ(s.to_json()["link_worst_lateness_ms"], 40.0);
+}
+
+TEST(StreamProtocol, ABatchLaterThanTheOneBeforeItAfterARepairIsTheBoards) {
+  StreamPlan p = plan(10, 1);
+  p.pacing_samples_per_s = 1000;  // deadline 10 ms
+  p.frame_timeout_ms = 30;
+  Stream r(p, 30);
+  r.send(T0);                    // batch 0, seq 1: lost
+  r.proto.on_tick(at(30.5));     // retransmit timeout
+  const auto again = r.send(at(30.5));
+  ASSERT_EQ(r.firsts(again), (Firsts{0}));
+  r.proto.on_frame(filtered(again[0].seq, r.in, 0, 10), at(35));  // 35 ms late: the link's
+  const auto b1 = r.send(at(35));
+  r.proto.on_frame(filtered(b1[0].seq, r.in, 10, 10), at(60));    // due 10: 50 ms late, later than batch 0
+  const auto b2 = r.send(at(60));
+  r.proto.on_frame(filtered(b2[0].seq, r.in, 20, 10), at(62));    // due 20: 42 ms, behind the board's batch 1
+  ASSERT_EQ(r.proto.state(), StreamState::complete);
+  const LinkStats s = r.proto.stats(at(62));
+  EXPECT_EQ(s.link_overruns, 1u);
+  EXPECT_EQ(s.overruns, 2u);
+  EXPECT_DOUBLE_EQ(s.link_worst_lateness_ms, 35);
+  EXPECT_DOUBLE_EQ(s.worst_lateness_ms, 50);
+}
+
+TEST(StreamProtocol, ASpuriousResendDoesNotTakeTheBlameFromASlowBoard) {
+  StreamPlan p = plan(10, 1);
+  p.pacing_samples_per_s = 1000;  // deadline 10 ms
+  p.frame_timeout_ms = 30;
+  Stream r(p, 10);
+  const auto first = r.send(T0);
+  r.proto.on_tick(at(30.5));  // the board is slow, not deaf: the timer resends anyway
+  const auto second = r.send(at(30.5));
+  ASSERT_EQ(second.size(), 1u);
+  r.proto.on_frame(filtered(first[0].seq, r.in, 0, 10), at(40));  // the reply to the FIRST transmission
+  ASSERT_EQ(r.proto.state(), StreamState::complete);
+  const LinkStats s = r.proto.stats(at(40));
+  EXPECT_EQ(s.retransmits, 1u);
+  EXPECT_EQ(s.overruns, 1u);
+  EXPECT_EQ(s.link_overruns, 0u);
+  EXPECT_DOUBLE_EQ(s.worst_lateness_ms, 40);
+}
+
+TEST(StreamProtocol, AReplyLostAndProvedByALaterOneMakesItsBatchTheLinks) {
+  StreamPlan p = plan(10, 2);
+  p.pacing_samples_per_s = 1000;  // deadline 20 ms
+  Stream r(p, 20);
+  const auto b0 = r.send(T0);
+  const auto b1 = r.send(at(10));
+  // Batch 0's reply was lost; batch 1's arrives (in order: batch 0's request got through).
+  r.proto.on_frame(filtered(b1[0].seq, r.in, 10, 10), at(25));
+  const auto resent = r.send(at(25));
+  ASSERT_EQ(r.firsts(resent), (Firsts{0}));
+  r.proto.on_frame(filtered(resent[0].seq, r.in, 0, 10), at(26));  // 26 ms late, from the board's cache
+  ASSERT_EQ(r.proto.state(), StreamState::complete);
+  const LinkStats s = r.proto.stats(at(26));
+  EXPECT_EQ(s.link_overruns, 1u);  // batch 0; batch 1 (15 ms) was on time
+  EXPECT_EQ(s.overruns, 0u);
+  EXPECT_DOUBLE_EQ(s.link_worst_lateness_ms, 26);
+  EXPECT_DOUBLE_EQ(s.worst_lateness_ms, 0);  // batch 1 follows batch 0 less late: the link's, on time
+  (void)b0;
 }
 
 TEST(StreamProtocol, UnpacedRunsReportNoLateness) {
