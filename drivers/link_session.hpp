@@ -51,7 +51,7 @@ struct SessionOptions {
   // if the samples arrived in real time. 0 = as fast as the window allows.
   double pacing_samples_per_s = 0;
   // A paced batch whose FILTERED arrives later than this after its due time is an overrun
-  // (LinkStats::overruns). 0 = the window's span, window_frames * batch_samples / rate: a reply
+  // (LinkStats::overruns, or link_overruns when the link delayed it: link_protocol.hpp). 0 = the window's span, window_frames * batch_samples / rate: a reply
   // later than that holds back the batch due window_frames periods later, so the real-time
   // stream stalls.
   double overrun_deadline_ms = 0;

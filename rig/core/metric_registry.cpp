@@ -195,10 +195,12 @@ std::vector<MetricDef> build_registry() {
        "paced stream ([link] paced = true): batches whose reply came later than the overrun deadline after their due time",
        "drivers LinkStats::overruns; a batch is due when its first sample would arrive from the gyro (first_index / "
        "rate_hz after the start); deadline `[link] overrun_deadline_ms`, by default the window's span (window x batch / "
-       "rate): a later reply holds back the stream; not measured unpaced",
+       "rate): a later reply holds back the stream; not measured unpaced; late batches the link delayed (retransmissions) "
+       "are `link_overruns`, not the board's",
        {{"paced_overruns_max", B::upper}}, 0.0});
   add({"paced_worst_lateness_ms", G::health, U::milliseconds, S::stream,
-       "paced stream: the latest reply after its batch's due time", "drivers LinkStats::worst_lateness_ms",
+       "paced stream: the latest reply after its batch's due time, of the batches the link did not delay",
+       "drivers LinkStats::worst_lateness_ms",
        {{"paced_worst_lateness_max_ms", B::upper}}, 0.1});
   add({"convergence_samples", G::health, U::samples, S::whole,
        "samples after the reset until the gain stays within 1e-3 (every component) of the design's steady-state gain",
@@ -222,6 +224,12 @@ std::vector<MetricDef> build_registry() {
   add({"link_rtt_median_ms", G::link, U::milliseconds, S::stream, "median round trip of first transmissions",
        "SAMPLES written -> its FILTERED decoded (Karn's rule)", {}});
   add({"link_rtt_p99_ms", G::link, U::milliseconds, S::stream, "99th percentile round trip", "as `link_rtt_median_ms`", {}});
+  add({"link_overruns", G::link, U::frames, S::stream,
+       "paced stream: batches later than the overrun deadline because of the link (not the board's `paced_overruns`)",
+       "drivers LinkStats::link_overruns: a late batch delivered by a retransmission, or behind one and less late than the "
+       "batch before it (the repair's backlog draining); more than 10 % of the batches end the run as an infrastructure "
+       "error, the link cannot carry the pace (docs/link.md); not measured unpaced",
+       {}});
   return r;
 }
 

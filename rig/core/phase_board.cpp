@@ -3,18 +3,77 @@
 // emulator), optionally wrapped in the fault injector; LinkSession handshakes, configures and
 // streams with a window of frames in flight, repairing losses by go-back-N (docs/link.md).
 #include <algorithm>
+#include <cmath>
 #include <limits>
+#include <optional>
+#include <string>
+#include <vector>
 
 #include <fmt/format.h>
 
 #include "drivers/fault_injector.hpp"
+#include "drivers/open_transport.hpp"
 #include "rig/core/phases.hpp"
 
 namespace rig::core {
+
+std::optional<unsigned> known_line_baud(const Scenario& sc, const std::string& port, std::optional<unsigned> stated) {
+  if (!stated && sc.link.baud > 0) stated = static_cast<unsigned>(sc.link.baud);
+  auto parsed = drivers::parse_port(port);
+  if (!parsed) return stated;
+  switch (parsed->kind) {
+    case drivers::PortKind::rfc2217: return parsed->baud.value_or(stated.value_or(drivers::SerialSettings{}.baud));
+    case drivers::PortKind::serial: return stated.value_or(drivers::SerialSettings{}.baud);
+    case drivers::PortKind::emulator: {
+      // The emulator's arguments in connect_phase's order: the port's, the scenario's, then the
+      // scenario's baud; vc33-emu takes the last --baud.
+      std::vector<std::string> args = parsed->emulator_args;
+      args.insert(args.end(), sc.link.emulator_args.begin(), sc.link.emulator_args.end());
+      std::optional<unsigned> baud;
+      for (std::size_t i = 0; i + 1 < args.size(); ++i)
+        if (args[i] == "--baud") {
+          try {
+            baud = static_cast<unsigned>(std::stoul(args[i + 1]));
+          } catch (const std::exception&) {
+            baud.reset();  // the emulator refuses it at start
+          }
+        }
+      if (sc.link.baud > 0) baud = static_cast<unsigned>(sc.link.baud);
+      return baud;
+    }
+    case drivers::PortKind::tcp:
+    case drivers::PortKind::tty: return stated;
+  }
+  return stated;
+}
+
+StreamBounds stream_bounds(const Scenario& sc, std::optional<unsigned> baud, double rate_hz) {
+  StreamBounds b;
+  b.baud = baud.value_or(0);
+  const double line_baud = baud && *baud > 0 ? static_cast<double>(*baud) : kAssumedBaud;
+  const double batch = sc.link.batch, window = sc.link.window;
+  // One SAMPLES or FILTERED frame on the line: 4 bytes a sample plus at most 32 of header, CRC,
+  // COBS and delimiter; 10 bits a byte (8N1).
+  b.frame_line_ms = 1000.0 * 10.0 * (4.0 * batch + 32.0) / line_baud;
+  // A board within its CPU budget computes a batch in at most batch / rate of real time.
+  b.batch_board_ms = rate_hz > 0 ? 1000.0 * batch / rate_hz : 0.0;
+  const double base = std::max(3000, 3 * sc.link.timeout_ms);
+  // Between two valid frames: one frame each way on the line and one batch on the board.
+  b.link_timeout_ms = base + 2.0 * b.frame_line_ms + b.batch_board_ms;
+  // Between two advances of the output: the window and one more each way (the resent oldest batch
+  // behind a window already on the line), both directions counted as if they shared one line, and
+  // as many batches on the board.
+  b.progress_timeout_ms = b.link_timeout_ms + (window + 1.0) * (2.0 * b.frame_line_ms + b.batch_board_ms);
+  return b;
+}
+
 namespace {
 
-drivers::SessionOptions session_options(const Scenario& sc, const std::string& port, std::size_t samples,
+drivers::SessionOptions session_options(const Scenario& sc, const std::string& port, const StreamBounds& bounds,
                                         double rate_hz) {
+  const auto to_ms = [](double ms) {  // a slow line and a big window: no int overflow
+    return static_cast<int>(std::min<double>(std::ceil(ms), std::numeric_limits<int>::max()));
+  };
   drivers::SessionOptions so;
   // The handshake drains boot noise until the line has been quiet boot_quiet_ms (60 ms by
   // default: a real board's banner can pause). An emulator we spawned has printed its pty path
@@ -25,7 +84,7 @@ drivers::SessionOptions session_options(const Scenario& sc, const std::string& p
   so.batch_samples = static_cast<unsigned>(sc.link.batch);
   so.window_frames = static_cast<unsigned>(sc.link.window);
   so.frame_timeout_ms = sc.link.timeout_ms;
-  so.link_timeout_ms = std::max(3000, 3 * sc.link.timeout_ms);
+  so.link_timeout_ms = to_ms(bounds.link_timeout_ms);
   // A dead board is caught by link_timeout_ms (no valid frame at all); the per-batch budget only
   // has to outlast bad luck: at 1 % corrupted bytes a round trip of two 50-byte frames fails
   // 65 % of the time, and 0.65^16 (the drivers' default) happens once a run.
@@ -49,13 +108,11 @@ drivers::SessionOptions session_options(const Scenario& sc, const std::string& p
     so.pacing_samples_per_s = rate_hz;
     so.overrun_deadline_ms = sc.link.overrun_deadline_ms;
   }
-  const double paced_ms = sc.link.paced ? 4.0 * 1000.0 * static_cast<double>(samples) / rate_hz : 0.0;
-  so.run_timeout_ms = sc.link.run_timeout_s > 0
-                          ? sc.link.run_timeout_s * 1000
-                          : static_cast<int>(std::min<double>(  // a slow line and a long run: no int overflow
-                                60000 + paced_ms + (sc.link.baud > 0 ? 20.0 * 1000.0 * 10.0 * 4.0 / sc.link.baud : 0.05) *
-                                                       static_cast<double>(samples),
-                                std::numeric_limits<int>::max()));
+  // No fixed total: the stream ends in error only when its output stops growing for longer than
+  // the line and a board within its budget need for a window (stream_bounds, docs/link.md
+  // "Timeouts"), however long the run. An absolute cap only where the scenario states one.
+  so.progress_timeout_ms = std::max(to_ms(bounds.progress_timeout_ms), so.link_timeout_ms);
+  so.run_timeout_ms = sc.link.run_timeout_s > 0 ? sc.link.run_timeout_s * 1000 : 0;
   // A board that reboots mid-run is a board defect to judge (board_resets), not a reason to
   // lose the run: reconfigure, RESET, restart from sample 0; a third reset aborts.
   so.restart_on_board_reset = true;
@@ -102,7 +159,9 @@ BoardLink connect_phase(const Scenario& sc, const Plan& plan, const ConnectOptio
     link.faults = fi.get();
     link.transport = std::move(fi);
   }
-  link.session = std::make_unique<drivers::LinkSession>(*link.transport, session_options(sc, options.port, plan.input_words.size(), 1.0 / plan.model.dt_s));
+  const double rate_hz = 1.0 / plan.model.dt_s;
+  link.bounds = stream_bounds(sc, known_line_baud(sc, options.port, options.baud), rate_hz);
+  link.session = std::make_unique<drivers::LinkSession>(*link.transport, session_options(sc, options.port, link.bounds, rate_hz));
   auto hello = link.session->handshake();
   if (!hello) fail(Phase::connect, "handshake", hello.error());
   link.board = hello.value();
@@ -142,6 +201,17 @@ Capture stream_phase(BoardLink& link, const Plan& plan, const drivers::ProgressF
     cap.link_json["faults"] = {{"to_board", link.faults->to_board_counters().to_json()},
                                {"from_board", link.faults->from_board_counters().to_json()}};
   link.transport->close();
+  const auto& ls = cap.stats;
+  const std::size_t batches = ls.batch_samples ? (plan.input_words.size() + ls.batch_samples - 1) / ls.batch_samples : 0;
+  if (streamed && ls.pacing_samples_per_s > 0 && static_cast<double>(ls.link_overruns) > kLinkOverrunLimit * static_cast<double>(batches))
+    throw PhaseError(Phase::stream,
+                     fmt::format("the link cannot carry the pace: {} of {} batches came later than the {:g} ms deadline "
+                                 "because of retransmissions (more than {:g} %; {} retransmissions, {} CRC errors, link's "
+                                 "worst lateness {:.1f} ms); the board's own overruns: {}; link {}",
+                                 ls.link_overruns, batches, ls.overrun_deadline_ms, 100.0 * kLinkOverrunLimit,
+                                 ls.retransmits, ls.crc_errors, ls.link_worst_lateness_ms, ls.overruns,
+                                 link.transport->describe()),
+                     drivers::ErrorKind::timeout);
   return cap;
 }
 

@@ -578,6 +578,11 @@ void score_link(const ScoreInput& in, MetricSheet& sheet) {
   sheet.add("link_samples_per_second", ls.samples_per_s);
   sheet.add("link_rtt_median_ms", ls.rtt_median_ms);
   sheet.add("link_rtt_p99_ms", ls.rtt_p99_ms);
+  if (ls.pacing_samples_per_s > 0)
+    sheet.add("link_overruns", static_cast<double>(ls.link_overruns),
+              {{"deadline_ms", ls.overrun_deadline_ms}, {"link_worst_lateness_ms", ls.link_worst_lateness_ms}});
+  else
+    sheet.explain_absent("link_overruns", "the stream was not paced ([link] paced = false)");
 }
 
 // A capture the board cut short: only what the stream itself says can be judged.

@@ -196,12 +196,32 @@ struct ConnectOptions {
   TransportFactory open_transport;  // empty: drivers::open_transport
 };
 
+// How long the stream may go without a valid frame and without new output (docs/link.md
+// "Timeouts"), from the line's real baud (0: unknown, kAssumedBaud assumed) and the rate a board
+// within its CPU budget keeps (batch / rate of real time a batch). No bound grows with the run.
+inline constexpr double kAssumedBaud = 9600;
+struct StreamBounds {
+  unsigned baud = 0;                // the line's baud as the rig knows it; 0 = unknown
+  double frame_line_ms = 0;         // one SAMPLES or FILTERED frame on the line
+  double batch_board_ms = 0;        // one batch on a board within its budget
+  double link_timeout_ms = 0;       // no valid frame while a reply is awaited
+  double progress_timeout_ms = 0;   // no new output while a reply is awaited
+};
+StreamBounds stream_bounds(const Scenario& scenario, std::optional<unsigned> baud, double rate_hz);
+// The line's real baud where the rig knows it (`stated`: rig.toml's baud), else nullopt: an
+// rfc2217:// port's (the URL's ?baud=, else stated, else the scenario's [link] baud, else 115200:
+// what the rig asks for), a serial port's (the rig sets it the same way), a spawned emulator's last
+// --baud (its pacing); a tcp:// port or a pty only when stated or in the scenario (the rig cannot
+// see the line behind a socket or a pty).
+std::optional<unsigned> known_line_baud(const Scenario& scenario, const std::string& port, std::optional<unsigned> stated);
+
 // The open link to a configured board. Members in this order: the session borrows the transport.
 struct BoardLink {
   std::unique_ptr<drivers::Transport> transport;
   drivers::FaultInjector* faults = nullptr;  // inside `transport` when the scenario injects faults
   std::unique_ptr<drivers::LinkSession> session;
   drivers::BoardInfo board;
+  StreamBounds bounds;
   BoardLink();
   BoardLink(BoardLink&&) noexcept;
   BoardLink& operator=(BoardLink&&) noexcept;
@@ -224,7 +244,11 @@ struct Capture {
   nlohmann::json link_json;                      // stats, fault-injection counters, events
 };
 // Throws PhaseError(stream) for a link failure; a board that reboots more often than the link
-// repairs ends the capture early instead (Capture::stopped).
+// repairs ends the capture early instead (Capture::stopped). A paced stream in which more than
+// kLinkOverrunLimit of the batches were late because of the link (LinkStats::link_overruns) is a
+// link failure too (kind timeout, "the link cannot carry the pace"): the board's real-time
+// behaviour went unobserved on too many batches to judge it (docs/link.md "Blame").
+inline constexpr double kLinkOverrunLimit = 0.10;
 Capture stream_phase(BoardLink& link, const Plan& plan, const drivers::ProgressFn& progress);
 
 // ---- score ----

@@ -111,7 +111,7 @@ struct LinkSpec {
   int batch = static_cast<int>(drivers::kMaxBatchSamples);  // samples per SAMPLES frame (default: the most)
   int window = 8;                     // frames in flight
   int timeout_ms = 1000;              // per-frame reply timeout
-  int run_timeout_s = 0;              // whole stream; 0 = derived from the sample count
+  int run_timeout_s = 0;              // an absolute cap on the whole stream; 0 = none (progress bounds it: phase_board)
   std::vector<std::string> emulator_args;
   std::optional<FaultSpec> faults;
   // Paced: batches leave no earlier than their samples would arrive from the gyro at the source's

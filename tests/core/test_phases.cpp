@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <optional>
 
 #include "c3x_float.h"
 #include "rig/core/phases.hpp"
@@ -247,4 +248,43 @@ TEST(Phases, ClosedFormWithoutATestSignal) {
   EXPECT_EQ(expected->detail["finding"], "this filter passes a constant rate at 0.8213 of its value: it under-reads it by 17.9 %");
   ASSERT_EQ(scores.failures.size(), 1u);
   EXPECT_NE(scores.failures[0].find("no [dynamics] test signal"), std::string::npos) << scores.failures[0];
+}
+
+// The stream's bounds follow the line and a board within its budget, never the run's length
+// (docs/link.md "What rig run sets"). Worked out by hand: batch 128, window 8, timeout_ms 1000.
+TEST(Phases, StreamBoundsFollowTheLineAndTheBoardNotTheRunsLength) {
+  const Scenario sc = scenario("", "");
+  const StreamBounds unknown = stream_bounds(sc, std::nullopt, 100);
+  EXPECT_EQ(unknown.baud, 0u);
+  EXPECT_DOUBLE_EQ(unknown.frame_line_ms, 1000.0 * 10 * (4 * 128 + 32) / 9600);  // 566.7: 9600 assumed
+  EXPECT_DOUBLE_EQ(unknown.batch_board_ms, 1280);                                // 128 samples at 100 Hz
+  EXPECT_DOUBLE_EQ(unknown.link_timeout_ms, 3000 + 2 * unknown.frame_line_ms + 1280);             // 5413.3
+  EXPECT_DOUBLE_EQ(unknown.progress_timeout_ms, unknown.link_timeout_ms + 9 * (2 * unknown.frame_line_ms + 1280));
+  EXPECT_NEAR(unknown.progress_timeout_ms, 27133.3, 0.1);
+  const StreamBounds fast = stream_bounds(sc, 115200u, 100);
+  EXPECT_EQ(fast.baud, 115200u);
+  EXPECT_NEAR(fast.frame_line_ms, 47.22, 0.01);
+  EXPECT_NEAR(fast.link_timeout_ms, 4374.4, 0.1);
+  EXPECT_NEAR(fast.progress_timeout_ms, 16744.4, 0.1);
+  // A scenario ten times as long has the same bounds.
+  Scenario longer = sc;
+  longer.source.samples *= 10;
+  EXPECT_DOUBLE_EQ(stream_bounds(longer, 115200u, 100).progress_timeout_ms, fast.progress_timeout_ms);
+}
+
+TEST(Phases, KnownLineBaudIsThePortsWhereTheRigCanKnowIt) {
+  const Scenario plain = scenario("", "");
+  const Scenario stated = scenario("", "[link]\nbaud = 19200\n");
+  EXPECT_EQ(known_line_baud(plain, "rfc2217://lab:3001?baud=57600", 38400u), 57600u);  // the URL wins
+  EXPECT_EQ(known_line_baud(plain, "rfc2217://lab:3001", 38400u), 38400u);             // rig.toml
+  EXPECT_EQ(known_line_baud(stated, "rfc2217://lab:3001", std::nullopt), 19200u);      // the scenario
+  EXPECT_EQ(known_line_baud(plain, "rfc2217://lab:3001", std::nullopt), 115200u);      // what the rig asks for
+  EXPECT_EQ(known_line_baud(plain, "emulator:--realtime --baud 57600", std::nullopt), 57600u);
+  EXPECT_EQ(known_line_baud(stated, "emulator", std::nullopt), 19200u);
+  EXPECT_EQ(known_line_baud(plain, "emulator", std::nullopt), std::nullopt);  // unpaced
+  // Behind a socket or a pty the rig sees no line: only what it is told.
+  EXPECT_EQ(known_line_baud(plain, "tcp://127.0.0.1:4001", std::nullopt), std::nullopt);
+  EXPECT_EQ(known_line_baud(plain, "tcp://127.0.0.1:4001", 115200u), 115200u);
+  EXPECT_EQ(known_line_baud(stated, "pty:/dev/pts/3", std::nullopt), 19200u);
+  EXPECT_EQ(known_line_baud(plain, "pty:/dev/pts/3", std::nullopt), std::nullopt);
 }

@@ -308,3 +308,61 @@ TEST_F(RunCli, LogLevelTraceShowsEveryLinkFrame) {
       << slurp(err);
   EXPECT_NE(run(std::string(RIG_BINARY) + " --help").out.find("--log-level"), std::string::npos);
 }
+
+// Blame where it belongs (docs/link.md "Pacing", "What rig run sets"): the acceptance set's paced
+// 1 kHz scenario on a good board behind a link corrupting 1 % of the bytes. The lateness the
+// retransmissions cause is the link's: the run either passes with no overrun of the board's, or
+// ends as an infrastructure error saying the link cannot carry the pace. Never a board failure.
+TEST_F(RunCli, PacedRunThroughACorruptingLinkNeverBlamesAGoodBoard) {
+  const std::string base = slurp(fs::path(RIG_SOURCE_DIR) / "scenarios/acceptance/paced-1khz.toml");
+  for (int seed : {1, 2, 3}) {
+    SCOPED_TRACE(fmt::format("seed {}", seed));
+    const fs::path file = dir_ / fmt::format("paced-corrupt-{}.toml", seed);
+    std::ofstream(file) << base << fmt::format("\n[link.faults]\ncorrupt = 0.01\nseed = {}\n", seed);
+    Cmd r = run(rig("run " + file.string() + " --db " + db_ + " --json 2>" + (dir_ / "err").string()));
+    ASSERT_TRUE(r.code == 0 || r.code == 3) << "exit " << r.code << "\n" << r.out << slurp(dir_ / "err");
+    const auto doc = nlohmann::json::parse(r.out);
+    ASSERT_EQ(doc["runs"].size(), 1u);
+    const auto& run0 = doc["runs"][0];
+    if (r.code == 3) {
+      EXPECT_EQ(run0["error_class"], "infrastructure");
+      EXPECT_EQ(run0["failed_phase"], "stream");
+      EXPECT_NE(run0["error"].get<std::string>().find("the link cannot carry the pace"), std::string::npos) << run0.dump();
+      EXPECT_NE(run0["error"].get<std::string>().find("the board's own overruns: 0"), std::string::npos) << run0.dump();
+      continue;
+    }
+    std::map<std::string, double> m;
+    for (const auto& x : run0["metrics"])
+      if (x["value"].is_number()) m[x["name"].get<std::string>()] = x["value"].get<double>();
+    EXPECT_EQ(m.at("paced_overruns"), 0) << run0.dump();
+    EXPECT_GT(m.at("link_retransmits"), 0) << run0.dump();
+    EXPECT_TRUE(m.count("link_overruns")) << run0.dump();
+  }
+}
+
+// No fixed total for the stream: a vc33-emu started on its own at 19200 baud behind tcp:// (a
+// real-speed line the rig knows nothing of: it assumes 9600 for its bounds) takes longer than
+// every bound the rig sets, ~7 s, and the run ends with its verdict. (The old fixed total, 60 s +
+// 0.05 ms a sample, stopped soak.toml over 115200 baud at sample 302720: docs/link.md.)
+TEST_F(RunCli, SlowLineTheRigKnowsNothingOfStillEndsWithAVerdict) {
+  const fs::path addr = dir_ / "emu.out";
+  Cmd started = run(fmt::format("{} --tcp 127.0.0.1:0 --baud 19200 --log-level error >{} 2>&1 & echo $!", RIG_EMULATOR,
+                                addr.string()));
+  ASSERT_EQ(started.code, 0);
+  const pid_t pid = static_cast<pid_t>(std::stol(started.out));
+  std::string url;
+  for (int i = 0; i < 500 && url.empty(); ++i) {  // its first stdout line: tcp://127.0.0.1:PORT
+    const std::string text = slurp(addr);
+    if (text.find('\n') != std::string::npos) url = text.substr(0, text.find('\n'));
+    else std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_EQ(url.rfind("tcp://", 0), 0u) << slurp(addr);
+  auto s = scenario("slow-line", "batch = 8\nwindow = 2\ntimeout_ms = 200", kPaperCriteria, 2000);
+  Cmd r = run(rig("run " + s.string() + " --port " + url + " --db " + db_ + " --json 2>" + (dir_ / "err").string()));
+  ::kill(pid, SIGTERM);
+  ASSERT_EQ(r.code, 0) << r.out << slurp(dir_ / "err");
+  const auto run0 = nlohmann::json::parse(r.out)["runs"][0];
+  EXPECT_EQ(run0["status"], "passed");
+  // Bounds (tests/core/test_phases.cpp): link 3000 + 2 x 66.7 + 80 ms, progress that + 3 x 213 ms.
+  EXPECT_GT(run0["phase_seconds"]["stream"].get<double>(), 3.853) << run0["phase_seconds"].dump();
+}
