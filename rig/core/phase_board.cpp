@@ -109,8 +109,8 @@ drivers::SessionOptions session_options(const Scenario& sc, const std::string& p
     so.overrun_deadline_ms = sc.link.overrun_deadline_ms;
   }
   // No fixed total: the stream ends in error only when its output stops growing for longer than
-  // the line and a board within its budget need for a window (stream_bounds, docs/link.md
-  // "Timeouts"), however long the run. An absolute cap only where the scenario states one.
+  // the line and a board within its budget need for a window (stream_bounds, docs/link.md "What
+  // rig run sets"), however long the run. An absolute cap only where the scenario states one.
   so.progress_timeout_ms = std::max(to_ms(bounds.progress_timeout_ms), so.link_timeout_ms);
   so.run_timeout_ms = sc.link.run_timeout_s > 0 ? sc.link.run_timeout_s * 1000 : 0;
   // A board that reboots mid-run is a board defect to judge (board_resets), not a reason to
