@@ -266,7 +266,10 @@ std::optional<Transmission> StreamProtocol::next_transmission(LinkTime now) {
   Transmission t;
   t.seq = seqs_.next();
   t.txn = tx_count_++;
-  if (batch.sends == 1) batch.first_txn = t.txn;
+  if (batch.sends == 1) {
+    batch.first_txn = t.txn;
+    batch.first_sent = now;
+  }
   t.first_index = samples_through(b);
   t.count = count_of(b);
   batch.last_txn = t.txn;
@@ -363,8 +366,6 @@ void StreamProtocol::restart(LinkTime now, std::uint32_t boot_count) {
   rewind_floor_ = tx_count_;
   tx_.clear();  // replies to the last attempt's transmissions are no output of this one
   attempt_start_ = last_progress_ = progress_from_ = silence_from_ = now;
-  prev_link_delayed_ = false;
-  prev_late_ms_ = 0;
   state_ = StreamState::running;
 }
 
@@ -497,7 +498,13 @@ void StreamProtocol::on_filtered(const wire_frame& f, const TxRecord* rec, LinkT
     stats_.board_cycles_per_batch_max = std::max<std::uint32_t>(stats_.board_cycles_per_batch_max, m.cycles);
     const std::size_t old_base = base_;
     while (base_ < batches_.size() && batches_[base_].state == Batch::done) judge_lateness(base_++);
-    if (base_ != old_base) last_progress_ = progress_from_ = now;
+    if (base_ != old_base) {
+      last_progress_ = progress_from_ = now;
+      // The batches this advance lets into the window were held by the batch that came in last
+      // at the window's base (the old base: the advance waited for it).
+      for (std::size_t j = old_base + plan_.window_frames; j < window_end(); ++j)
+        batches_[j].released_by_link = batches_[old_base].link_delayed;
+    }
     if (base_ == batches_.size()) state_ = StreamState::complete;
   }
   // The board answers in order: a reply to transmission t means every earlier transmission
@@ -507,25 +514,26 @@ void StreamProtocol::on_filtered(const wire_frame& f, const TxRecord* rec, LinkT
     if (batches_[i].state == Batch::in_flight && batches_[i].last_txn < rec->txn) batches_[i].state = Batch::pending;
 }
 
-// In index order: a batch is judged once the output up to it is contiguous. With go-back-N a batch
-// behind a repaired one waits for the repair (the board answers in order), and the backlog then
-// drains: each batch less late than the one before. So the link's blame passes from a batch
-// delivered by a retransmission to the batches after it while their lateness falls; a batch later
-// than the one before it was held by the board (or a host that did not send it in time), not by
-// the repair.
+// In index order, as the output becomes contiguous. A batch delivered by the reply to a
+// retransmission waited for the link's repair. A batch that went out after its due time (hold)
+// waited for the window; if the window opened when a batch the link delayed came in, and the board
+// then answered within the deadline, the hold made it late: the link's. If the board's own answer
+// (first send to reply) took longer than the deadline, it is the board's whatever held it; so is a
+// batch held by the board's slowness or a host that did not send it in time, and a batch whose
+// first transmission was answered although the timer had resent it (a slow board's spurious resend).
 void StreamProtocol::judge_lateness(std::size_t b) {
   if (plan_.pacing_samples_per_s <= 0) return;
-  const Batch& x = batches_[b];
-  const bool link = x.resent_delivery || (prev_link_delayed_ && x.late_ms < prev_late_ms_);
-  if (link) {
+  Batch& x = batches_[b];
+  const double hold_ms = std::max(0.0, ms_between(due_time(b), x.first_sent));
+  const double answer_ms = x.late_ms - hold_ms;
+  x.link_delayed = x.resent_delivery || (x.released_by_link && hold_ms > 0 && answer_ms <= plan_.overrun_deadline_ms);
+  if (x.link_delayed) {
     stats_.link_worst_lateness_ms = std::max(stats_.link_worst_lateness_ms, x.late_ms);
     if (x.late_ms > plan_.overrun_deadline_ms) ++stats_.link_overruns;
   } else {
     stats_.worst_lateness_ms = std::max(stats_.worst_lateness_ms, x.late_ms);
     if (x.late_ms > plan_.overrun_deadline_ms) ++stats_.overruns;
   }
-  prev_link_delayed_ = link;
-  prev_late_ms_ = x.late_ms;
 }
 
 void StreamProtocol::on_nak(const wire_frame& f, const TxRecord* rec) {

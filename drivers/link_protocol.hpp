@@ -54,9 +54,10 @@ struct LinkStats {
   // first_index / rate after the (re)start; its lateness is when its first FILTERED arrived minus
   // that due time; an overrun is a batch later than overrun_deadline_ms (the deadline used).
   // Blame (docs/link.md "Pacing"): a batch is delayed by the link when the reply that delivered it
-  // answered a retransmission (its first transmission or its reply was lost), or when it follows
-  // such a batch in order and is less late than the batch before it (the backlog the repair left
-  // draining). Late batches the link delayed are link_overruns; the rest are the board's overruns.
+  // answered a retransmission (its first transmission or its reply was lost), or when it went out
+  // after its due time only because the window opened when a batch the link delayed came in, and
+  // the board then answered it within the deadline. Late batches the link delayed are
+  // link_overruns; the rest are the board's overruns.
   // worst_lateness_ms is over the batches the link did not delay, link_worst_lateness_ms over those
   // it did.
   double pacing_samples_per_s = 0, overrun_deadline_ms = 0;
@@ -238,9 +239,11 @@ class StreamProtocol {
     State state = pending;
     int sends = 0;
     std::uint64_t first_txn = 0, last_txn = 0;
-    LinkTime sent{};
-    bool resent_delivery = false;  // done by the reply to a transmission other than its first
-    double late_ms = 0;            // paced: when its first FILTERED arrived minus its due time
+    LinkTime sent{}, first_sent{};
+    bool resent_delivery = false;   // done by the reply to a transmission other than its first
+    bool released_by_link = false;  // the window let it out when a batch the link delayed came in
+    bool link_delayed = false;      // judge_lateness's verdict
+    double late_ms = 0;             // paced: when its first FILTERED arrived minus its due time
   };
   struct TxRecord {
     std::size_t batch;
@@ -288,8 +291,6 @@ class StreamProtocol {
   LinkTime start_, attempt_start_;
   LinkTime last_progress_;  // base_ last advanced (RFC 6298 5.3)
   LinkTime progress_from_;  // the later of last_progress_ and the send that started a wait for replies
-  bool prev_link_delayed_ = false;  // judge_lateness: the batch before was delayed by the link
-  double prev_late_ms_ = 0;
   LinkTime silence_from_;   // last valid frame, or the send that started a wait for replies
 
   LinkStats stats_;

@@ -226,9 +226,9 @@ std::vector<MetricDef> build_registry() {
   add({"link_rtt_p99_ms", G::link, U::milliseconds, S::stream, "99th percentile round trip", "as `link_rtt_median_ms`", {}});
   add({"link_overruns", G::link, U::frames, S::stream,
        "paced stream: batches later than the overrun deadline because of the link (not the board's `paced_overruns`)",
-       "drivers LinkStats::link_overruns: a late batch delivered by a retransmission, or behind one and less late than the "
-       "batch before it (the repair's backlog draining); more than 10 % of the batches end the run as an infrastructure "
-       "error, the link cannot carry the pace (docs/link.md); not measured unpaced",
+       "drivers LinkStats::link_overruns: a late batch delivered by a retransmission, or sent late only because the window "
+       "waited for such a batch and then answered within the deadline; more than 10 % of the batches end the run as an "
+       "infrastructure error, the link cannot carry the pace (docs/link.md); not measured unpaced",
        {}});
   return r;
 }

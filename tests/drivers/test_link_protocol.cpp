@@ -762,7 +762,8 @@ TEST(StreamProtocol, LateBatchesTheRepairDelayedAreTheLinks) {
   r.proto.on_frame(filtered(resent[1].seq, r.in, 10, 10), at(41));  // batch 1: 31 ms late, by a resend
   const auto b3 = r.send(at(41));
   ASSERT_EQ(r.firsts(b3), (Firsts{30}));
-  // Batch 2 went out once, but behind the repair: 22 ms late, less than batch 1's 31: the backlog.
+  // Batch 2 went out once, 20 ms after its due time: the window opened only when batch 0, which
+  // the link delayed, came in. 22 ms late, and the board answered in 2 ms: the link's.
   r.proto.on_frame(filtered(b2[0].seq, r.in, 20, 10), at(42));
   r.proto.on_frame(filtered(b3[0].seq, r.in, 30, 10), at(43));  // 13 ms: on time
   ASSERT_EQ(r.proto.state(), StreamState::complete);
@@ -786,9 +787,11 @@ TEST(StreamProtocol, ABatchLaterThanTheOneBeforeItAfterARepairIsTheBoards) {
   ASSERT_EQ(r.firsts(again), (Firsts{0}));
   r.proto.on_frame(filtered(again[0].seq, r.in, 0, 10), at(35));  // 35 ms late: the link's
   const auto b1 = r.send(at(35));
-  r.proto.on_frame(filtered(b1[0].seq, r.in, 10, 10), at(60));    // due 10: 50 ms late, later than batch 0
+  // Batch 1, due at 10, went out at 35 behind the repair, but the board then took 25 ms, more
+  // than the deadline by itself: the board's.
+  r.proto.on_frame(filtered(b1[0].seq, r.in, 10, 10), at(60));
   const auto b2 = r.send(at(60));
-  r.proto.on_frame(filtered(b2[0].seq, r.in, 20, 10), at(62));    // due 20: 42 ms, behind the board's batch 1
+  r.proto.on_frame(filtered(b2[0].seq, r.in, 20, 10), at(62));    // due 20: 42 ms, held by the board's batch 1
   ASSERT_EQ(r.proto.state(), StreamState::complete);
   const LinkStats s = r.proto.stats(at(62));
   EXPECT_EQ(s.link_overruns, 1u);
@@ -828,11 +831,36 @@ TEST(StreamProtocol, AReplyLostAndProvedByALaterOneMakesItsBatchTheLinks) {
   r.proto.on_frame(filtered(resent[0].seq, r.in, 0, 10), at(26));  // 26 ms late, from the board's cache
   ASSERT_EQ(r.proto.state(), StreamState::complete);
   const LinkStats s = r.proto.stats(at(26));
-  EXPECT_EQ(s.link_overruns, 1u);  // batch 0; batch 1 (15 ms) was on time
+  EXPECT_EQ(s.link_overruns, 1u);  // batch 0
   EXPECT_EQ(s.overruns, 0u);
   EXPECT_DOUBLE_EQ(s.link_worst_lateness_ms, 26);
-  EXPECT_DOUBLE_EQ(s.worst_lateness_ms, 0);  // batch 1 follows batch 0 less late: the link's, on time
+  EXPECT_DOUBLE_EQ(s.worst_lateness_ms, 15);  // batch 1: its own reply, on time
   (void)b0;
+}
+
+// The case a rule "less late than the batch before" got wrong: the batch before came in early
+// (out of order: only batch 0's reply was lost), so the batches the window held for batch 0's
+// repair were later than it, and were blamed on the board.
+TEST(StreamProtocol, BatchesTheWindowHeldForARepairAreTheLinksThoughTheOneBeforeCameEarly) {
+  StreamPlan p = plan(10, 2);
+  p.pacing_samples_per_s = 1000;  // deadline 20 ms
+  Stream r(p, 40);
+  r.send(T0);
+  const auto b1 = r.send(at(10));
+  r.proto.on_frame(filtered(b1[0].seq, r.in, 10, 10), at(12));  // batch 1: 2 ms late; batch 0's reply lost
+  const auto resent = r.send(at(12));
+  ASSERT_EQ(r.firsts(resent), (Firsts{0}));
+  r.proto.on_frame(filtered(resent[0].seq, r.in, 0, 10), at(45));  // batch 0: 45 ms late, by a resend
+  const auto held = r.send(at(45));  // the window opens: batches 2 and 3, due at 20 and 30
+  ASSERT_EQ(r.firsts(held), (Firsts{20, 30}));
+  r.proto.on_frame(filtered(held[0].seq, r.in, 20, 10), at(50));  // 30 ms late, answered in 5
+  r.proto.on_frame(filtered(held[1].seq, r.in, 30, 10), at(51));  // 21 ms late, answered in 6
+  ASSERT_EQ(r.proto.state(), StreamState::complete);
+  const LinkStats s = r.proto.stats(at(51));
+  EXPECT_EQ(s.link_overruns, 3u);
+  EXPECT_EQ(s.overruns, 0u);
+  EXPECT_DOUBLE_EQ(s.link_worst_lateness_ms, 45);
+  EXPECT_DOUBLE_EQ(s.worst_lateness_ms, 2);
 }
 
 TEST(StreamProtocol, UnpacedRunsReportNoLateness) {
