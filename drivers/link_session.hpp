@@ -42,6 +42,7 @@ struct SessionOptions {
   bool adaptive_timeout = true;      // timeout = smoothed RTT + 4 * RTT deviation (RFC 6298 style)
   int max_transmissions = 16;        // of one batch before the board is declared unresponsive
   int link_timeout_ms = 3000;        // no valid frame from the board this long while waiting: fail
+  int progress_timeout_ms = 0;       // no new output this long while a reply is awaited: fail; 0 = none
   int run_timeout_ms = 0;            // overall deadline of one stream() call; 0 = none
   int write_timeout_ms = 2000;       // one frame write may block this long
   bool restart_on_board_reset = false;  // reconfigure + RESET + restart from sample 0 (reported)
@@ -50,7 +51,7 @@ struct SessionOptions {
   // if the samples arrived in real time. 0 = as fast as the window allows.
   double pacing_samples_per_s = 0;
   // A paced batch whose FILTERED arrives later than this after its due time is an overrun
-  // (LinkStats::overruns). 0 = the window's span, window_frames * batch_samples / rate: a reply
+  // (LinkStats::overruns, or link_overruns when the link delayed it: link_protocol.hpp). 0 = the window's span, window_frames * batch_samples / rate: a reply
   // later than that holds back the batch due window_frames periods later, so the real-time
   // stream stalls.
   double overrun_deadline_ms = 0;
