@@ -53,6 +53,22 @@ std::vector<MetricDef> build_registry() {
        "first flat minimum of the Allan deviation / 0.664 (longest quiet stretch; docs/allan.md: the global minimum is in the detail); NaN where the curve has no floor", {}});
   add({"filtered_bias_instability", G::noise, U::signal, S::quiet, "bias instability of the board's output",
        "as `raw_bias_instability`", {}});
+  // What matters once the rate is integrated into angle: the Allan terms of the output against the
+  // input's. A linear filter scales the spectrum near 0 Hz by its DC gain squared, so these ratios
+  // read about the DC gain wherever the term is read well beyond the filter's time constant: a
+  // filter that passes the rate (DC gain 1) leaves them near 1 however far the variance falls.
+  add({"arw_ratio", G::noise, U::one, S::quiet,
+       "angle random walk of the board's output over the input's: `filtered_arw` / `raw_arw`",
+       "both read as `raw_arw` on the same longest quiet stretch; about the filter's DC gain (the -1/2 line lies "
+       "beyond the filter's time constant): below 1 only for a filter that also lowers the rate; NaN when either is "
+       "not measured; detail `raw`, `filtered`",
+       {{"arw_ratio_max", B::upper}}, 0.05});
+  add({"bias_instability_ratio", G::noise, U::one, S::quiet,
+       "bias instability of the board's output over the input's: `filtered_bias_instability` / "
+       "`raw_bias_instability`",
+       "both read as `raw_bias_instability` on the same longest quiet stretch; about the DC gain, as `arw_ratio`; "
+       "NaN when either curve has no flat minimum; detail `raw`, `filtered`",
+       {{"bias_instability_ratio_max", B::upper}}, 0.05});
   add({"truth_mean_error", G::noise, U::signal, S::quiet,
        "synthesized sources: abs(mean(filtered - truth)), truth = the true bias + trend + rate signal",
        "the synthesis knows the truth exactly; the drift realisation's own mean counts as error",
@@ -116,7 +132,7 @@ std::vector<MetricDef> build_registry() {
   add({"dc_gain_expected", G::dynamics, U::one, S::design, "DC gain of the configured filter, closed form",
        "H(1) = Z (I - F)^-1 K, F = (I - K Z) T, K the design's steady-state gain (dsp::filter::dc_gain); detail "
        "`finding`: what it means for a constant rate, in words",
-       {}});
+       {{"dc_gain_expected_min", B::lower}, {"dc_gain_expected_max", B::upper}}, 0.01});
   add({"dc_gain_error", G::dynamics, U::one, S::signal, "abs(`dc_gain` - `dc_gain_expected`)",
        "the board against the closed form of its own configuration; detail `signed`", {{"dc_gain_error_max", B::upper}},
        0.1});
@@ -167,7 +183,7 @@ std::vector<MetricDef> build_registry() {
   add({"bandwidth_3db_expected_hz", G::dynamics, U::hertz, S::design, "-3 dB bandwidth of the configured filter, closed form",
        "lowest f in (0, Nyquist] with abs(H) = abs(H(1)) / sqrt(2) (dsp::filter::bandwidth_3db); NaN when never reached "
        "below Nyquist; detail `curve`: gain and phase on a log grid up to Nyquist",
-       {}});
+       {{"bandwidth_3db_expected_min_hz", B::lower}, {"bandwidth_3db_expected_max_hz", B::upper}}, 0.05});
 
   // ---- health: the board's own figures during the stream ----
   add({"cycles_per_sample", G::health, U::cycles, S::stream, "board CPU cycles per sample, mean over the batches",
@@ -355,6 +371,18 @@ const std::vector<RetiredKey>& retired_acceptance_keys() {
   return keys;
 }
 
+const RateFidelityRule& rate_fidelity_rule() {
+  static const RateFidelityRule rule = {
+      {"variance_reduction", "mean_shift_abs", "mean_shift_sigma", "truth_mean_error", "arw_ratio",
+       "bias_instability_ratio"},
+      {{true, "dc_gain_min", "the DC gain measured on the board's output"},
+       {true, "bandwidth_3db_min_hz", "the -3 dB bandwidth measured on the board's output"},
+       {false, "dc_gain_expected_min", "the closed-form DC gain of the configured filter"}},
+      "rate_fidelity_waiver",
+  };
+  return rule;
+}
+
 std::string metrics_markdown() {
   std::string o;
   o += "| metric | group | unit (u = deg/s) | computed on | limited by | definition; how |\n";
@@ -373,6 +401,24 @@ std::string metrics_markdown() {
     o += fmt::format("| `{}` | {} | {} | {} | {} | {}; {} |\n", m.name, to_string(m.group), unit, to_string(m.segment),
                      keys, m.definition, m.computation);
   }
+  // The rate-fidelity companions (rate_fidelity_rule): what the scenario loader requires beside a
+  // noise criterion.
+  const RateFidelityRule& rule = rate_fidelity_rule();
+  std::string guarded;
+  for (const auto& g : rule.guarded) {
+    const MetricDef* m = find_metric(g);
+    for (const auto& k : m ? m->keys : std::vector<AcceptanceKey>{})
+      guarded += fmt::format("{}`{}`", guarded.empty() ? "" : ", ", k.key);
+  }
+  o += fmt::format("\nRate fidelity: a filter that blocks the rate passes a noise criterion too ({}), so a scenario that "
+                   "states one must also state, with a limit > 0:\n\n", guarded);
+  o += "| when the scenario | it states | which bounds |\n|---|---|---|\n";
+  for (const auto& c : rule.companions)
+    o += fmt::format("| {} | `{}` | {} |\n", c.with_dynamics ? "has a `[dynamics]` test signal" : "has no `[dynamics]` test signal",
+                     c.key, c.what);
+  o += fmt::format("\nor give its reason, `[acceptance] {} = \"why\"` (printed by `rig scenario check` and `rig run`); the "
+                   "scenario loader refuses it otherwise (docs/scenarios.md \"Rate fidelity\").\n",
+                   rule.waiver_key);
   return o;
 }
 

@@ -108,6 +108,25 @@ struct RetiredKey {
 };
 const std::vector<RetiredKey>& retired_acceptance_keys();
 
+// Rate fidelity (issue #19): a noise criterion (variance reduction, mean preservation, the Allan
+// ratios) is passed as well by a filter that blocks the rate: one with DC gain 0.01 lowers the
+// variance 3000x and keeps the mean, since the board adds the calibration's bias back. A scenario
+// that states a criterion on a `guarded` metric must also state every companion that applies to
+// it (a lower bound > 0 on the DC gain, and on the bandwidth where it states a [dynamics] test
+// signal), or give its reason in `[acceptance] rate_fidelity_waiver`; the scenario loader refuses
+// it otherwise. Data, so that docs/metrics.md lists it (generated).
+struct RateCompanion {
+  bool with_dynamics;     // required of a scenario with (true) or without (false) a [dynamics] test signal
+  std::string_view key;   // the acceptance key, a lower bound, that must be stated with a limit > 0
+  std::string_view what;  // what it bounds, in words
+};
+struct RateFidelityRule {
+  std::vector<std::string_view> guarded;  // metric names: a criterion on one needs the companions
+  std::vector<RateCompanion> companions;
+  std::string_view waiver_key;            // in [acceptance]: a non-empty reason
+};
+const RateFidelityRule& rate_fidelity_rule();
+
 // The generated part of docs/metrics.md, for signal unit `signal_unit` in the unit column.
 std::string metrics_markdown();
 

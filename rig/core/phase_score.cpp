@@ -108,6 +108,23 @@ void add_allan(MetricSheet& sheet, const char* prefix, std::span<const double> y
   }
 }
 
+// filtered / raw of one Allan term (arw_ratio, bias_instability_ratio), both read by add_allan on
+// the same stretch and stored in the same unit, so the ratio of the stored values is the ratio.
+void add_allan_ratio(MetricSheet& sheet, const char* name, const char* raw_name, const char* filtered_name) {
+  const rig::db::Metric* raw = sheet.find(raw_name);
+  const rig::db::Metric* filtered = sheet.find(filtered_name);
+  const double r = raw ? raw->value : NAN, f = filtered ? filtered->value : NAN;
+  if (std::isnan(r) || std::isnan(f)) {
+    const char* which = std::isnan(r) ? raw_name : filtered_name;
+    const std::string why = sheet.why_not_measured(which);
+    sheet.not_measured(name, fmt::format("{} not measured{}{}", which, why.empty() ? "" : ": ", why));
+  } else if (!(r > 0)) {
+    sheet.not_measured(name, fmt::format("{} is {}: no ratio", raw_name, r));
+  } else {
+    sheet.add(name, f / r, {{"raw", r}, {"filtered", f}, {"unit", raw->unit}});
+  }
+}
+
 struct Series {
   std::vector<double> raw, filtered;  // decoded C3x words, every sample
 };
@@ -198,6 +215,7 @@ void score_noise(const ScoreInput& in, const Series& s, MetricSheet& sheet, Scor
                           "filtered_mean", "raw_variance", "filtered_variance", "raw_covariance", "filtered_covariance",
                           "raw_arw", "filtered_arw", "raw_bias_instability", "filtered_bias_instability"})
       sheet.not_measured(m, why);
+    for (const char* m : {"arw_ratio", "bias_instability_ratio"}) sheet.not_measured(m, why);
     if (in.source.truth)
       for (const char* m : {"truth_mean_error", "raw_truth_rms_error", "filtered_truth_rms_error"}) sheet.not_measured(m, why);
     out.table2 = {NAN, NAN, NAN, NAN, NAN, NAN};
@@ -227,6 +245,8 @@ void score_noise(const ScoreInput& in, const Series& s, MetricSheet& sheet, Scor
   };
   add_allan(sheet, "raw", stretch(s.raw), rate);
   add_allan(sheet, "filtered", stretch(s.filtered), rate);
+  add_allan_ratio(sheet, "arw_ratio", "raw_arw", "filtered_arw");
+  add_allan_ratio(sheet, "bias_instability_ratio", "raw_bias_instability", "filtered_bias_instability");
 
   if (!in.source.truth) {
     for (const char* m : {"truth_mean_error", "raw_truth_rms_error", "filtered_truth_rms_error"})

@@ -367,12 +367,66 @@ void check_criteria_needs(const Scenario& s) {
                                    "judge the scored segment against the calibration's estimate instead "
                                    "(mean_shift_max, mean_shift_sigma_max, variance_reduction_min)",
                                    c.metric, to_string(m->needs)));
-    if (m->group == MetricGroup::dynamics && !dynamics_test)
+    if (m->group == MetricGroup::dynamics && m->segment != Segment::design && !dynamics_test)
       throw InputError(s.file.string(), static_cast<std::size_t>(c.line), key,
                        fmt::format("{} is measured on the [dynamics] test signal and the scenario states none: it "
                                    "could never be measured (add a [dynamics] table, docs/scenarios.md)",
                                    c.metric));
   }
+}
+
+// Rate fidelity (metric_registry.hpp, RateFidelityRule): a criterion a filter that blocks the rate
+// passes too needs its companions, the DC gain (and, with a test signal, the bandwidth) bounded
+// from below, or a stated waiver. `waiver`: the reason and its line, when the scenario gives one.
+void check_rate_fidelity(Scenario& s, const std::optional<std::string>& waiver, int waiver_line) {
+  const RateFidelityRule& rule = rate_fidelity_rule();
+  const bool dynamics_test = s.dynamics.has_value();
+  const Criterion* guarded = nullptr;  // the first the file states (acceptance is in line order)
+  for (const auto& c : s.acceptance)
+    if (!guarded && std::find(rule.guarded.begin(), rule.guarded.end(), c.metric) != rule.guarded.end()) guarded = &c;
+  std::vector<std::string> missing;
+  for (const auto& comp : rule.companions) {
+    if (comp.with_dynamics != dynamics_test) continue;
+    const auto ref = find_acceptance_key(comp.key);
+    bool stated = false;
+    for (const auto& c : s.acceptance) {
+      if (std::find(c.keys.begin(), c.keys.end(), std::string(comp.key)) == c.keys.end()) continue;
+      if (guarded && !(c.lower > 0))
+        throw InputError(s.file.string(), static_cast<std::size_t>(c.line), "acceptance." + std::string(comp.key),
+                         fmt::format("a lower limit of {} bounds nothing: state the least {} the scenario accepts "
+                                     "(rate fidelity, docs/scenarios.md)",
+                                     c.lower, ref ? std::string(ref->metric->name) : std::string(comp.key)));
+      stated = true;
+    }
+    if (!stated) missing.push_back(fmt::format("{} ({})", comp.key, comp.what));
+  }
+  const std::string waiver_key = "acceptance." + std::string(rule.waiver_key);
+  if (waiver) {
+    std::string reason = *waiver;
+    reason.erase(0, reason.find_first_not_of(" \t"));
+    if (reason.empty())
+      throw InputError(s.file.string(), static_cast<std::size_t>(waiver_line), waiver_key,
+                       "expected the reason the scenario does not judge rate fidelity, got an empty string");
+    if (!guarded || missing.empty())
+      throw InputError(s.file.string(), static_cast<std::size_t>(waiver_line), waiver_key,
+                       !guarded ? "nothing to waive: the scenario states no noise criterion that needs a rate bound"
+                                : "nothing to waive: the scenario already bounds the rate (remove the waiver)");
+    s.rate_fidelity_waiver = *waiver;
+    std::string without;
+    for (const auto& m : missing) without += (without.empty() ? "" : ", ") + m.substr(0, m.find(' '));
+    s.notes.push_back(fmt::format("{}:{}: {}: rate fidelity not judged (acceptance.{} without {}): {}", s.file.string(),
+                                  waiver_line, waiver_key, guarded->keys.front(), without, *waiver));
+    return;
+  }
+  if (!guarded || missing.empty()) return;
+  std::string need;
+  for (std::size_t i = 0; i < missing.size(); ++i) need += (i ? " and " : "") + missing[i];
+  throw InputError(s.file.string(), static_cast<std::size_t>(guarded->line), "acceptance." + guarded->keys.front(),
+                   fmt::format("{} is passed as well by a filter that blocks the rate (a DC gain of 0.01 lowers the "
+                               "variance and keeps the mean): the scenario {} [dynamics] test signal, so it must also "
+                               "state {}; or give the reason it does not judge rate fidelity, {} = \"...\" "
+                               "(docs/scenarios.md \"Rate fidelity\")",
+                               guarded->metric, dynamics_test ? "has a" : "has no", need, rule.waiver_key));
 }
 
 FilterSpec read_filter(TableReader& r, const fs::path& file, const fs::path& shared_dir) {
@@ -734,10 +788,14 @@ Scenario parse_scenario(const std::string& text, const fs::path& file, const fs:
   if (!acc) r.fail(nullptr, "acceptance", "required table [acceptance] is missing (a run needs criteria)");
   TableReader ar(*acc, "acceptance", file);
   s.acceptance = read_acceptance(ar, s.notes, file);
+  const std::string waiver_key(rate_fidelity_rule().waiver_key);
+  const std::optional<std::string> waiver = ar.string(waiver_key);
+  const int waiver_line = waiver ? static_cast<int>(line_of(*ar.find(waiver_key))) : 0;
   ar.reject_unknown();
   if (s.acceptance.empty()) ar.fail(nullptr, "acceptance", "states no criterion");
   r.reject_unknown();
   check_criteria_needs(s);
+  check_rate_fidelity(s, waiver, waiver_line);
   return s;
 }
 

@@ -149,6 +149,7 @@ struct Scenario {
   ScoringSpec scoring;
   std::vector<Criterion> acceptance;  // in the order the file states them
   std::vector<std::string> notes;     // "file:line: key: ..." for retired keys; printed, not fatal
+  std::string rate_fidelity_waiver;   // [acceptance] rate_fidelity_waiver: why no rate bound (empty: none needed)
 };
 
 // `rig run --record FILE --column NAME --rate HZ --samples N`: a replay scenario's [source] from

@@ -36,7 +36,10 @@ fit = "ARMA(2,1)"
 r_over_q = 100
 [acceptance]
 variance_reduction_min = 2.0
+dc_gain_expected_min = 0.5
 )toml";
+// kReplay's criterion with its rate-fidelity companion (docs/scenarios.md "Rate fidelity").
+const char* kCriterion = "variance_reduction_min = 2.0\ndc_gain_expected_min = 0.5";
 
 std::string with(std::string text, const std::string& before, const std::string& after) {
   auto at = text.find(before);
@@ -115,29 +118,37 @@ TEST(FitFallback, CriteriaTheSourceCannotMeasureAreLoadErrors) {
   expect_error(with(kReplay, "variance_reduction_min = 2.0", "variance_reduction_min = 2.0\ntruth_mean_error_max = 1e-4"),
                {"bad.toml:15: acceptance.truth_mean_error_max", "needs a synthesized source (the truth)",
                 "mean_shift_max"});
-  expect_error(with(kReplay, "variance_reduction_min = 2.0", "calibration_bias_error_max = 1e-4"),
+  expect_error(with(kReplay, kCriterion, "calibration_bias_error_max = 1e-4"),
                {"bad.toml:14: acceptance.calibration_bias_error_max", "needs a synthesized source"});
   // A dynamics metric is measured on the [dynamics] test signal, replayed or synthesized: every
-  // such key is refused without one, and loads with one.
+  // such key is refused without one, and loads with one. The closed-form figures (Segment::design)
+  // need no signal: they are the configured filter's.
   const std::string step = "[dynamics]\nstart_s = 70\nconstant_rate = 30.0\n";
-  int signal_keys = 0;
+  int signal_keys = 0, design_keys = 0;
   for (const auto& m : metric_registry()) {
     if (m.group != MetricGroup::dynamics) continue;
     for (const auto& k : m.keys) {
       const std::string key(k.key);
-      expect_error(with(kReplay, "variance_reduction_min = 2.0", key + " = 1"),
+      if (m.segment == Segment::design) {
+        EXPECT_EQ(parse_scenario(with(kReplay, kCriterion, key + " = 1"), "r.toml").acceptance.size(), 1u) << key;
+        ++design_keys;
+        continue;
+      }
+      expect_error(with(kReplay, kCriterion, key + " = 1"),
                    {("bad.toml:14: acceptance." + key).c_str(), "measured on the [dynamics] test signal"});
-      const Scenario ok = parse_scenario(with(kReplay, "variance_reduction_min = 2.0", key + " = 1") + step, "r.toml");
+      const Scenario ok = parse_scenario(with(kReplay, kCriterion, key + " = 1") + step, "r.toml");
       EXPECT_EQ(ok.acceptance.size(), 1u) << key;
       ++signal_keys;
     }
   }
   EXPECT_GT(signal_keys, 0);
+  EXPECT_EQ(design_keys, 4);  // dc_gain_expected_min/_max, bandwidth_3db_expected_min_hz/_max_hz
   // A synthesized source has the truth.
   const std::string synth = with(with(kReplay, "kind = \"replay\"\nfile = \"" + std::string(kRecord) + "\"",
                                       "kind = \"synth\"\nseed = 1\nsamples = 1000"),
-                                 "variance_reduction_min = 2.0", "truth_mean_error_max = 1e-4\ncalibration_bias_error_max = 1e-4");
-  EXPECT_EQ(parse_scenario(synth, "s.toml").acceptance.size(), 2u);
+                                 kCriterion, "truth_mean_error_max = 1e-4\ncalibration_bias_error_max = 1e-4\n"
+                                 "dc_gain_expected_min = 0.5");
+  EXPECT_EQ(parse_scenario(synth, "s.toml").acceptance.size(), 3u);
   // The registry says which metrics need the truth.
   EXPECT_EQ(find_metric("truth_mean_error")->needs, Needs::truth);
   EXPECT_EQ(find_metric("raw_truth_rms_error")->needs, Needs::truth);
@@ -275,6 +286,7 @@ fit_fallback = "bic"
 r_over_q = 100
 [acceptance]
 variance_reduction_min = 1
+rate_fidelity_waiver = "a fitter test: the run is never streamed"
 )toml",
                                      "s.toml");
   const SourceRecord src = source_phase(sc);

@@ -28,6 +28,7 @@
 #include "../common/shared_record.hpp"
 #include "drivers/port_lock.hpp"
 #include "rig/db/results_db.hpp"
+#include "../common/rate_waiver.hpp"
 
 namespace fs = std::filesystem;
 
@@ -71,7 +72,7 @@ class LabCli : public ::testing::Test {
     fs::path p = folder / (name + ".toml");
     std::ofstream(p) << "name = \"" << name << "\"\n[source]\nkind = \"synth\"\nmodel = \"paper\"\nsamples = " << samples
                      << "\nseed = 42\nbias = 2.4899\n" << extra << "[filter]\nform = \"paper\"\nmodel = \"fit\"\n"
-                     << "r_over_q = 100.0\n[link]\n" << link << "\n[acceptance]\n" << acceptance << "\n";
+                     << "r_over_q = 100.0\n[link]\n" << link << "\n[acceptance]\n" << test_common::with_rate_waiver(acceptance) << "\n";
     return p;
   }
   fs::path passing(const std::string& name, const std::string& where = "") {

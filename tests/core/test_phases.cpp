@@ -9,6 +9,7 @@
 #include "rig/core/phases.hpp"
 #include "rig/core/scenario.hpp"
 #include "rig/core/scoring.hpp"
+#include "../common/rate_waiver.hpp"
 
 using namespace rig::core;
 
@@ -17,7 +18,7 @@ namespace {
 Scenario scenario(const std::string& extra_source, const std::string& tables, const std::string& filter_model = "paper") {
   return parse_scenario("name = \"p\"\n[source]\nkind = \"synth\"\nmodel = \"paper\"\nsamples = 10000\nseed = 5\n"
                         "bias = 2.5\n" + extra_source + tables + "[filter]\nform = \"paper\"\nmodel = \"" + filter_model +
-                            "\"\nr_over_q = 100.0\n[acceptance]\nvariance_reduction_min = 1\n",
+                            "\"\nr_over_q = 100.0\n[acceptance]\n" + test_common::with_rate_waiver("variance_reduction_min = 1\n"),
                         "p.toml");
 }
 

@@ -31,6 +31,7 @@
 #include "rig/db/results_db.hpp"
 
 #include "../common/cli_support.hpp"
+#include "../common/rate_waiver.hpp"
 
 namespace fs = std::filesystem;
 
@@ -127,7 +128,8 @@ class ReplayStatic : public ::testing::Test {
       << "\"\ncolumn = \"gyro_z_dps\"\nrate_hz = 100.0\noffset = 40000\nsamples = 2000\n"
       << "[calibration]\nsamples = 400\ntrend_degree = 0\n"
       << "[filter]\nform = \"paper\"\nmodel = \"fit\"\nfit = \"ARMA(4,2)\"\nfit_fallback = \"" << rule
-      << "\"\nr_over_q = 100.0\n[acceptance]\nvariance_reduction_min = 10.0\nmodelled_mismatch_max = 0\n";
+      << "\"\nr_over_q = 100.0\n[acceptance]\n"
+      << test_common::with_rate_waiver("variance_reduction_min = 10.0\nmodelled_mismatch_max = 0\n");
     return p;
   }
 
@@ -160,8 +162,13 @@ TEST_F(ReplayStatic, AllThreeAxesReachAVerdictWithTheRecordedModel) {
     EXPECT_EQ(run0["segments"]["calibration"]["samples"], 20000);
     EXPECT_EQ(run0["segments"]["scored"]["samples"], 80000);
     // Every criterion of the scenario judged on a measured value: none is bound to fail on a real record.
-    EXPECT_EQ(run0["criteria_total"], 9);
-    for (const auto& c : run0["criteria"]) EXPECT_TRUE(c["value"].is_number()) << c.dump();
+    // (gyro_z's filter never falls 3 dB below its DC gain of 0.01 up to Nyquist: its bandwidth is
+    // not a number, and fails as not measured beside its DC gain.)
+    EXPECT_EQ(run0["criteria_total"], 13);
+    for (const auto& c : run0["criteria"])
+      if (!(axis == 2 && c["metric"] == "bandwidth_3db_expected_hz")) {
+        EXPECT_TRUE(c["value"].is_number()) << c.dump();
+      }
     for (const char* absent : {"truth_mean_error", "calibration_bias_error", "tracking_error_rms"})
       EXPECT_EQ(metric(run0, absent), nullptr) << absent;
 
@@ -199,6 +206,55 @@ TEST_F(ReplayStatic, AllThreeAxesReachAVerdictWithTheRecordedModel) {
     EXPECT_NE(content.find("# column = \"" + std::string(axes[axis]) + "\"  # --column\n"), std::string::npos) << content;
     EXPECT_NE(content.find("# samples = 100000  # --samples\n"), std::string::npos) << content;
   }
+}
+
+// Issue #19: on gyro_z the fitted filter passes 1 % of any rate (closed-form DC gain 0.0098 on the
+// first 200000 samples, 0.0105 on the whole record) while its variance falls 3777x and its mean
+// is kept: the scenario fails it, exit 1, on the DC gain of the filter it designs. On gyro_x the
+// same filter passes the rate (0.9985) and the console shows what the variance reduction does to
+// the integrated angle: the ARW and bias-instability ratios. Both ratios are, by the closed form
+// of any linear filter, about its DC gain where the Allan terms are read (tau far beyond the
+// filter's time constant; tests/core/test_run_inprocess.cpp derives the ARW read-off's
+// correction): gyro_z's bias-instability ratio equals its DC gain within 2 %.
+TEST_F(ReplayStatic, GyroZFailsOnTheDcGainOfTheFilterItDesigns) {
+  const std::string scenario = std::string(RIG_SOURCE_DIR) + "/scenarios/replay-static.toml";
+  const fs::path err = dir_ / "z.err";
+  Cmd z = run(rig("run " + scenario + " --record " + record_ + " --column gyro_z_dps --samples 200000 --json 2>" +
+                  err.string()));
+  ASSERT_EQ(z.code, 1) << z.out << slurp(err);
+  const auto out = nlohmann::json::parse(z.out)["runs"][0];
+  EXPECT_EQ(out["status"], "failed");
+  // The verdict table's row of a criterion, its words separated by single spaces.
+  const auto row = [](const std::string& text, const std::string& name) {
+    std::istringstream in(text);
+    for (std::string line; std::getline(in, line);) {
+      std::istringstream words(line);
+      std::string w, joined;
+      while (words >> w) joined += (joined.empty() ? "" : " ") + w;
+      if (joined.rfind(name + " ", 0) == 0) return joined;
+    }
+    return std::string();
+  };
+  const std::string console = slurp(err);
+  EXPECT_NE(console.find("FAILED  replay-static"), std::string::npos) << console;
+  EXPECT_EQ(row(console, "dc_gain_expected"), "dc_gain_expected 0.00977701 1 >= 0.93 FAIL") << console;
+  EXPECT_NE(console.find("reason: dc_gain_expected = 0.00977701, limit >= 0.93"), std::string::npos) << console;
+  EXPECT_EQ(row(console, "variance_reduction").rfind("variance_reduction 3777.03 1 ", 0), 0u) << console;  // it passes
+  const auto run0 = stored(out["id"].get<std::int64_t>());
+  const auto* dc = metric(run0, "dc_gain_expected");
+  const auto* bi = metric(run0, "bias_instability_ratio");
+  ASSERT_TRUE(dc && bi);
+  EXPECT_NEAR((*bi)["value"].get<double>() / (*dc)["value"].get<double>(), 1.0, 0.02);
+
+  const fs::path err_x = dir_ / "x.err";
+  Cmd x = run(rig("run " + scenario + " --record " + record_ + " --column gyro_x_dps --samples 200000 2>" +
+                  err_x.string()));
+  EXPECT_EQ(x.code, 0) << slurp(err_x);
+  const std::string cx = x.out + slurp(err_x);  // without --json the verdict is on stdout
+  EXPECT_EQ(row(cx, "dc_gain_expected"), "dc_gain_expected 0.998526 1 >= 0.93 pass") << cx;
+  EXPECT_EQ(row(cx, "bandwidth_3db_expected_hz"), "bandwidth_3db_expected_hz 1.92092 Hz >= 1 pass") << cx;
+  EXPECT_EQ(row(cx, "arw_ratio"), "arw_ratio 0.964139 1 <= 1.1 pass") << cx;
+  EXPECT_EQ(row(cx, "bias_instability_ratio"), "bias_instability_ratio 0.997971 1 <= 1.1 pass") << cx;
 }
 
 // ARMA(4,2) on gyro_z's samples 40000..40399 does not converge (the rig's verdict: Newton

@@ -22,6 +22,7 @@
 
 #include "../common/cli_support.hpp"
 #include "rig/db/results_db.hpp"
+#include "../common/rate_waiver.hpp"
 
 namespace fs = std::filesystem;
 
@@ -48,7 +49,7 @@ class RunCli : public ::testing::Test {
     std::ofstream f(p);
     f << "name = \"" << name << "\"\n[source]\nkind = \"synth\"\nmodel = \"paper\"\nsamples = " << samples
       << "\nseed = 42\nbias = 2.4899\n[filter]\nform = \"paper\"\nmodel = \"fit\"\nr_over_q = 100.0\n[link]\n"
-      << extra_link << "\n[acceptance]\n" << acceptance << "\n";
+      << extra_link << "\n[acceptance]\n" << test_common::with_rate_waiver(acceptance) << "\n";
     return p;
   }
   std::string rig(const std::string& args) const {
@@ -176,7 +177,7 @@ TEST_F(RunCli, SignalInsideTheCalibrationSegmentIsAnError) {
   std::ofstream(p) << "name = \"early\"\n[source]\nkind = \"synth\"\nsamples = 4000\nseed = 7\n"
                       "[[signals]]\nkind = \"step\"\nstart_s = 5.0\namplitude = 0.05\n"
                       "[filter]\nform = \"paper\"\nmodel = \"paper\"\nr_over_q = 1.0\n"
-                      "[acceptance]\nvariance_reduction_min = 1.5\n";
+                      "[acceptance]\n" + test_common::with_rate_waiver("variance_reduction_min = 1.5\n");
   Cmd r = run(rig("run " + p.string() + " --db " + db_ + " 2>&1"));
   EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_NE(r.out.find("calibrate: "), std::string::npos) << r.out;

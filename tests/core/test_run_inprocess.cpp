@@ -8,11 +8,15 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 
 #include "board_in_process.hpp"
+#include "kf_response.hpp"
+#include "rig/support/paper_figures.hpp"
 #include "rig/core/run_sinks.hpp"
 #include "rig/core/runner.hpp"
 #include "rig/db/results_db.hpp"
+#include "../common/rate_waiver.hpp"
 
 namespace fs = std::filesystem;
 using rig::core::RunOutcome;
@@ -21,7 +25,8 @@ namespace {
 
 std::string scenario_text(const std::string& acceptance, const std::string& extra = "") {
   return "name = \"inproc\"\n[source]\nkind = \"synth\"\nmodel = \"paper\"\nsamples = 6000\nseed = 11\nbias = 2.4899\n" +
-         extra + "[filter]\nform = \"paper\"\nmodel = \"paper\"\nr_over_q = 100.0\n[acceptance]\n" + acceptance;
+         extra + "[filter]\nform = \"paper\"\nmodel = \"paper\"\nr_over_q = 100.0\n[acceptance]\n" +
+         test_common::with_rate_waiver(acceptance);
 }
 
 const char* kCriteria =
@@ -236,7 +241,7 @@ std::string dynamics_text(const std::string& acceptance) {
          "[dynamics]\nstart_s = 17.0\nconstant_rate = 30.0\nconstant_s = 5.0\nconstant_settle_s = 2.0\n"
          "step_rate = 80.0\nstep_s = 5.0\nsine_amplitude = 10.0\nsine_hz = [0.5, 1.0, 1.59, 2.0, 2.52, 4.0]\n"
          "sine_settle_s = 2.0\n[filter]\nform = \"paper\"\nmodel = \"paper\"\nr_over_q = 100.0\n[acceptance]\n" +
-         acceptance;
+         test_common::with_rate_waiver(acceptance);
 }
 
 const char* kDynamicsCriteria =
@@ -329,4 +334,72 @@ TEST_F(InProcess, StaleBoardReadsOneSampleLater) {
   EXPECT_TRUE(criterion(o, "rise_time_error_s")->pass);
   EXPECT_TRUE(criterion(o, "dc_gain_error")->pass);  // a delay does not change a constant
   EXPECT_NEAR(metric(o, "sine_phase_error_deg")->value, 360.0 * 4.0 * 0.01, 0.01);  // worst at 4 Hz
+}
+// Issue #19: the Allan ratios (arw_ratio, bias_instability_ratio) against what a linear filter must
+// give. The board's output is y_f = sum_k h_k y(t - k) around the bias it adds back; its phase is
+// the input's phase smoothed the same way, and for white input noise (sd s) the second difference
+// of the phase over m samples has, for m longer than the impulse response,
+//   Var = sum_jk h_j h_k (2 m - 3 |j - k|) s^2  =  2 m s^2 H0^2 (1 - 1.5 D / m),
+//   H0 = sum h_k (the DC gain), D = sum_jk h_j h_k |j - k| / H0^2 (samples),
+// so adev_out(m) = H0 sqrt(1 - 1.5 D / m) adev_in(m): the ratio tends to the DC gain, from below,
+// by the smoothing's 1.5 D / m. A slow random walk under the white noise (innovation sd a) adds
+// a^2 m / 3 to both avar(m) (the output's times H0^2: the walk is far below the bandwidth), which
+// bounds the -1/2 region at m* = sqrt(3) s / a and so keeps the read-off away from the last, noisy
+// octaves. The input's ARW is read where its slope is nearest -1/2, at small m where the walk is
+// nothing (adev sqrt(tau) = s / sqrt(rate) at every such m); the output's at some m_f. So
+//   arw_ratio = H0 sqrt(1 - 1.5 D / m_f + (m_f / m*)^2)
+// within the two read points' chi-square spread: 3 sigma of sqrt(1/(2 edf_in) + 1/(2 edf_out)),
+// with each point's EDF as stored (docs/allan.md). h_k, H0 and D come from the closed loop of the
+// design the board was sent (its transition and steady-state gain, kf_response.hpp), not from the
+// run's Allan figures. Input: white noise of sd 0.1 on an AR(1) with phi = 0.99999 (a random walk
+// over 4096 samples) of innovation sd 4.23e-5, m* = 4096; the filter: the paper's, R/Q = 100
+// (H0 = 0.82127, scipy-checked in docs/filter.md).
+TEST_F(InProcess, ArwRatioIsTheDcGainLessTheSmoothingOfItsReadPoint) {
+  BoardInProcess board;
+  const double walk_sd = 4.23e-5, white_sd = 0.1, m_star = std::sqrt(3.0) * white_sd / walk_sd;
+  std::ofstream(dir_ / "walk.toml") << "format = \"rig-drift-model/1\"\nname = \"AR(1)\"\nrate_hz = 100.0\n[arma]\np = 1\n"
+                                       "q = 0\nar = [0.99999]\nma = []\nsigma2 = " << walk_sd * walk_sd << "\n";
+  const std::string text =
+      "name = \"allan\"\n[source]\nkind = \"synth\"\nmodel = \"walk.toml\"\nsamples = 400000\nseed = 19\nbias = 2.4899\n"
+      "noise = 0.1\n[calibration]\ntrend_degree = 0\n[filter]\nform = \"paper\"\nmodel = \"paper\"\nr_over_q = 100.0\n"
+      "[acceptance]\narw_ratio_max = 1.0\ndc_gain_expected_min = 0.5\n";
+  const RunOutcome o = run(text, board);
+  ASSERT_EQ(o.status, RunOutcome::Status::Passed) << o.reason;
+  const auto* h0m = metric(o, "dc_gain_expected");
+  const auto* ratio = metric(o, "arw_ratio");
+  const auto* raw = metric(o, "raw_arw");
+  const auto* filtered = metric(o, "filtered_arw");
+  ASSERT_TRUE(h0m && ratio && raw && filtered);
+  EXPECT_DOUBLE_EQ(ratio->value, filtered->value / raw->value);  // the definition
+
+  // The closed loop of the design: T of the paper form from its coefficients, K as the board's.
+  dsp::filter::StateMatrix t, q;
+  const std::vector<double> phi(rig::paper::kAr.begin(), rig::paper::kAr.end());
+  const std::vector<double> theta(rig::paper::kMa.begin(), rig::paper::kMa.end());
+  dsp::filter::state_space(dsp::filter::Form::paper, phi, theta, 1.0, t, q);
+  const auto& kj = h0m->detail["steady_state_gain"];
+  dsp::filter::StateVector k(static_cast<Eigen::Index>(kj.size()));
+  for (std::size_t i = 0; i < kj.size(); ++i) k(static_cast<Eigen::Index>(i)) = kj[i].get<double>();
+  const auto loop = dsp::filter::closed_loop(t, k, 0.01);
+  const std::vector<double> h = dsp::filter::impulse_response(loop, 2000);
+  double h0 = 0, d = 0;
+  for (double v : h) h0 += v;
+  for (std::size_t j = 0; j < h.size(); ++j)
+    for (std::size_t i = 0; i < h.size(); ++i) d += h[j] * h[i] * std::abs(static_cast<double>(j) - static_cast<double>(i));
+  d /= h0 * h0;
+  EXPECT_NEAR(h0, h0m->value, 1e-6);  // the same filter as the run's closed form
+  EXPECT_NEAR(h0, 0.82127, 1e-5);
+
+  const auto read_m = [](const rig::db::Metric* m) {  // the averaging factor the -1/2 line went through
+    const auto point = m->detail["read_off"]["arw"]["point"].get<std::size_t>();
+    return m->detail["tau"][point].get<double>() * 100.0;
+  };
+  const double m_f = read_m(filtered);
+  const double expected = h0 * std::sqrt(1.0 - 1.5 * d / m_f + (m_f / m_star) * (m_f / m_star));
+  const double sigma = std::sqrt(0.5 / raw->detail["edf"].get<double>() + 0.5 / filtered->detail["edf"].get<double>());
+  std::printf("arw_ratio %.5f, expected %.5f (H0 %.5f, D %.3f samples, read at m = %g, input at m = %g), 3 sigma %.4f\n",
+              ratio->value, expected, h0, d, m_f, read_m(raw), 3 * sigma);
+  EXPECT_NEAR(ratio->value, expected, 3 * sigma);
+  EXPECT_LT(ratio->value, 0.9);  // far from 1: the ratio follows the DC gain, not the variance
+  EXPECT_TRUE(criterion(o, "arw_ratio")->pass);
 }

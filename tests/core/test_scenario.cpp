@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -30,6 +31,7 @@ form = "paper"
 r_over_q = 10.0
 [acceptance]
 variance_reduction_min = 2.0
+rate_fidelity_waiver = "a loader fixture: parsed, never run"
 )";
 
 // Expects parse_scenario(text) to fail with a message containing every fragment.
@@ -43,11 +45,16 @@ void expect_error(const std::string& text, std::initializer_list<const char*> fr
   }
 }
 
+// kValid with `before` replaced by `after`. Replacing its criterion (variance_reduction_min, line
+// 11) drops the rate-fidelity waiver that goes with it (line 12): it would have nothing to waive.
 std::string with(const std::string& before, const std::string& after) {
   std::string t = kValid;
-  auto at = t.find(before);
+  std::string what = before;
+  const std::string criterion = "variance_reduction_min = 2.0", waiver = "\nrate_fidelity_waiver = \"a loader fixture: parsed, never run\"";
+  if (what.rfind(criterion, 0) == 0) what.insert(criterion.size(), waiver);
+  auto at = t.find(what);
   EXPECT_NE(at, std::string::npos) << before;
-  return t.replace(at, before.size(), after);
+  return t.replace(at, what.size(), after);
 }
 
 }  // namespace
@@ -202,7 +209,7 @@ TEST(Scenario, TwoSidedLimitsAreOneWithinCriterion) {
 TEST(Scenario, RetiredTrackingKeysAreLoadErrorsNamingTheReplacements) {
   for (const char* key : {"tracking_error_max", "tracking_delay_max_s", "tracking_gain_min", "tracking_gain_max"})
     expect_error(std::string(kValid) + key + " = 1.0\n",
-                 {(std::string("bad.toml:12: acceptance.") + key).c_str(), "retired", "[dynamics]", "dc_gain_min",
+                 {(std::string("bad.toml:13: acceptance.") + key).c_str(), "retired", "[dynamics]", "dc_gain_min",
                   "group_delay_error_max_s"});
 }
 
@@ -213,7 +220,7 @@ TEST(Scenario, DynamicsTestSignalInPhysicalUnits) {
   Scenario s = parse_scenario(dyn, "t.toml");
   ASSERT_TRUE(s.dynamics.has_value());
   EXPECT_DOUBLE_EQ(s.dynamics->start_s, 70.0);
-  EXPECT_EQ(s.dynamics->line, 13);
+  EXPECT_EQ(s.dynamics->line, 14);
   const auto& p = s.dynamics->plan;
   EXPECT_DOUBLE_EQ(p.constant_rate, 30.0);
   EXPECT_DOUBLE_EQ(p.step_rate, 80.0);
@@ -231,7 +238,7 @@ TEST(Scenario, DynamicsTestSignalInPhysicalUnits) {
   const std::string base = std::string(kValid) + "[dynamics]\n";
   expect_error(base + "constant_rate = 30\n", {"dynamics.start_s", "required"});
   expect_error(base + "start_s = 70\n", {"dynamics.constant_rate", "required, non-zero"});
-  expect_error(base + "start_s = 70\nconstant_rate = 0\n", {"bad.toml:14: dynamics.constant_rate", "non-zero"});
+  expect_error(base + "start_s = 70\nconstant_rate = 0\n", {"bad.toml:15: dynamics.constant_rate", "non-zero"});
   expect_error(base + "start_s = -1\nconstant_rate = 30\n", {"dynamics.start_s", ">= 0"});
   expect_error(base + "start_s = 70\nconstant_rate = 30\nstep_s = 5\n", {"dynamics.step_rate", "step_s > 0 needs"});
   expect_error(base + "start_s = 70\nconstant_rate = 30\nstep_rate = 5\n", {"dynamics.step_rate", "needs step_s > 0"});
@@ -274,7 +281,12 @@ TEST(Scenario, EveryRegistryKeyLoadsAndNoOtherDoes) {
       const std::string signal = m.group == rig::core::MetricGroup::dynamics  // measured on the test signal
                                      ? "[dynamics]\nstart_s = 70\nconstant_rate = 30.0\n"
                                      : "";
-      Scenario s = parse_scenario(with("variance_reduction_min = 2.0", std::string(k.key) + " = 1") + signal, "t.toml");
+      const auto& guarded = rig::core::rate_fidelity_rule().guarded;  // these need a rate bound or a waiver
+      const std::string waiver = std::find(guarded.begin(), guarded.end(), m.name) != guarded.end()
+                                     ? "\nrate_fidelity_waiver = \"not a run\""
+                                     : "";
+      Scenario s = parse_scenario(with("variance_reduction_min = 2.0", std::string(k.key) + " = 1" + waiver) + signal,
+                                  "t.toml");
       ASSERT_EQ(s.acceptance.size(), 1u) << k.key;
       EXPECT_EQ(s.acceptance[0].metric, m.name) << k.key;
     }
@@ -285,8 +297,8 @@ TEST(Scenario, EveryRegistryKeyLoadsAndNoOtherDoes) {
 TEST(Scenario, RetiredLinkErrorsKeyLoadsWithANote) {
   Scenario s = parse_scenario(std::string(kValid) + "link_errors_max = 0\n", "t.toml");
   ASSERT_EQ(s.acceptance.size(), 1u);  // it states no criterion
-  ASSERT_EQ(s.notes.size(), 1u);
-  EXPECT_NE(s.notes[0].find("t.toml:12: acceptance.link_errors_max: retired"), std::string::npos) << s.notes[0];
+  ASSERT_EQ(s.notes.size(), 2u);  // and the fixture's rate-fidelity waiver
+  EXPECT_NE(s.notes[0].find("t.toml:13: acceptance.link_errors_max: retired"), std::string::npos) << s.notes[0];
   EXPECT_NE(s.notes[0].find("board_resets_max"), std::string::npos) << s.notes[0];
   // Alone it leaves the scenario without a criterion.
   expect_error(with("variance_reduction_min = 2.0", "link_errors_max = 0"), {"acceptance", "no criterion"});
@@ -307,4 +319,92 @@ TEST(Scenario, SignalUnitAndCalibrationSplit) {
   expect_error(std::string(kValid) + "[calibration]\nsamples = 1.5\n", {"calibration.samples", "integer"});
   expect_error(with("seed = 3", "seed = 3\nunit = \"deg per s\""), {"source.unit", "letters, digits"});
   expect_error(std::string(kValid) + "[scoring]\nsettle_s = -1\n", {"scoring.settle_s", ">= 0"});
+}
+
+// Rate fidelity (issue #19): a filter that blocks the rate passes a noise criterion too, so one
+// needs its companion, a lower bound on the DC gain (and the bandwidth where a [dynamics] test
+// signal measures it), or a stated waiver.
+TEST(Scenario, NoiseCriterionWithoutARateBoundIsRefusedNamingWhatIsMissing) {
+  const std::string bare = with("variance_reduction_min = 2.0", "variance_reduction_min = 2.0");  // no waiver
+  try {
+    parse_scenario(bare, "bad.toml");
+    FAIL() << "accepted:\n" << bare;
+  } catch (const rig::InputError& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "bad.toml:11: acceptance.variance_reduction_min: variance_reduction is passed as well by a filter that "
+              "blocks the rate (a DC gain of 0.01 lowers the variance and keeps the mean): the scenario has no "
+              "[dynamics] test signal, so it must also state dc_gain_expected_min (the closed-form DC gain of the "
+              "configured filter); or give the reason it does not judge rate fidelity, rate_fidelity_waiver = \"...\" "
+              "(docs/scenarios.md \"Rate fidelity\")");
+  }
+  // The line of the first noise criterion the file states, whichever it is.
+  expect_error(with("variance_reduction_min = 2.0", "modelled_mismatch_max = 0\nmean_shift_sigma_max = 0.1"),
+               {"bad.toml:12: acceptance.mean_shift_sigma_max: mean_shift_sigma is passed as well",
+                "dc_gain_expected_min"});
+  for (const char* key : {"mean_shift_max", "truth_mean_error_max", "arw_ratio_max", "bias_instability_ratio_max"})
+    expect_error(with("variance_reduction_min = 2.0", std::string(key) + " = 1"),
+                 {(std::string("bad.toml:11: acceptance.") + key).c_str(), "must also state dc_gain_expected_min"});
+  // With a test signal: the measured DC gain and bandwidth, each named when missing.
+  const std::string dynamics = "[dynamics]\nstart_s = 70\nconstant_rate = 30.0\nsine_amplitude = 10\nsine_hz = [1, 2]\n";
+  expect_error(bare + dynamics,
+               {"bad.toml:11: acceptance.variance_reduction_min", "the scenario has a [dynamics] test signal, so it must "
+                "also state dc_gain_min (the DC gain measured on the board's output) and bandwidth_3db_min_hz (the -3 dB "
+                "bandwidth measured on the board's output);"});
+  expect_error(with("variance_reduction_min = 2.0", "variance_reduction_min = 2.0\ndc_gain_min = 0.9") + dynamics,
+               {"must also state bandwidth_3db_min_hz (the -3 dB"});
+  // The closed form does not stand in for a measurement the scenario can make.
+  expect_error(with("variance_reduction_min = 2.0", "variance_reduction_min = 2.0\ndc_gain_expected_min = 0.9") + dynamics,
+               {"must also state dc_gain_min"});
+  // A lower limit of 0 bounds nothing.
+  expect_error(with("variance_reduction_min = 2.0", "variance_reduction_min = 2.0\ndc_gain_expected_min = 0"),
+               {"bad.toml:12: acceptance.dc_gain_expected_min", "a lower limit of 0 bounds nothing", "dc_gain_expected"});
+}
+
+TEST(Scenario, NoiseCriterionLoadsWithItsCompanionOrAStatedWaiver) {
+  Scenario closed = parse_scenario(
+      with("variance_reduction_min = 2.0", "variance_reduction_min = 2.0\ndc_gain_expected_min = 0.9\n"
+                                           "bandwidth_3db_expected_min_hz = 1.0"),
+      "t.toml");
+  ASSERT_EQ(closed.acceptance.size(), 3u);
+  EXPECT_EQ(closed.acceptance[1].metric, "dc_gain_expected");  // a closed-form figure needs no [dynamics]
+  EXPECT_EQ(closed.acceptance[2].metric, "bandwidth_3db_expected_hz");
+  EXPECT_TRUE(closed.notes.empty());
+  EXPECT_TRUE(closed.rate_fidelity_waiver.empty());
+  // dc_gain_min with dc_gain_max is one `within` criterion: its lower side bounds the rate.
+  const std::string dynamics = "[dynamics]\nstart_s = 70\nconstant_rate = 30.0\nsine_amplitude = 10\nsine_hz = [1, 2]\n";
+  Scenario measured = parse_scenario(with("variance_reduction_min = 2.0", "variance_reduction_min = 2.0\n"
+                                          "dc_gain_min = 0.9\ndc_gain_max = 1.1\nbandwidth_3db_min_hz = 1.0") + dynamics,
+                                     "t.toml");
+  EXPECT_EQ(measured.acceptance.size(), 3u);
+  // The waiver: loads, its reason kept and printed as a note (rig scenario check, rig run).
+  Scenario waived = parse_scenario(kValid, "t.toml");
+  EXPECT_EQ(waived.rate_fidelity_waiver, "a loader fixture: parsed, never run");
+  ASSERT_EQ(waived.notes.size(), 1u);
+  EXPECT_EQ(waived.notes[0], "t.toml:12: acceptance.rate_fidelity_waiver: rate fidelity not judged "
+                             "(acceptance.variance_reduction_min without dc_gain_expected_min): a loader fixture: "
+                             "parsed, never run");
+  // A waiver must say why, and must waive something.
+  expect_error(with("a loader fixture: parsed, never run", "  "),
+               {"bad.toml:12: acceptance.rate_fidelity_waiver", "expected the reason"});
+  expect_error(with("a loader fixture: parsed, never run\"", "x\"\ndc_gain_expected_min = 0.9"),
+               {"bad.toml:12: acceptance.rate_fidelity_waiver", "nothing to waive: the scenario already bounds the rate"});
+  expect_error(with("variance_reduction_min = 2.0", "modelled_mismatch_max = 0\nrate_fidelity_waiver = \"x\""),
+               {"bad.toml:12: acceptance.rate_fidelity_waiver", "nothing to waive: the scenario states no noise criterion"});
+  expect_error(with("\"a loader fixture: parsed, never run\"", "1"), {"acceptance.rate_fidelity_waiver", "expected a string"});
+}
+
+// The rule is data in the registry: every noise criterion is guarded, and each companion is a
+// lower-bound key of a registered metric.
+TEST(Scenario, RateFidelityRuleCoversEveryNoiseCriterion) {
+  const auto& rule = rig::core::rate_fidelity_rule();
+  for (const auto& m : rig::core::metric_registry())
+    if (m.group == rig::core::MetricGroup::noise && m.judged()) {
+      EXPECT_NE(std::find(rule.guarded.begin(), rule.guarded.end(), m.name), rule.guarded.end()) << m.name;
+    }
+  for (const auto& g : rule.guarded) EXPECT_NE(rig::core::find_metric(g), nullptr) << g;
+  for (const auto& c : rule.companions) {
+    const auto ref = rig::core::find_acceptance_key(c.key);
+    ASSERT_TRUE(ref.has_value()) << c.key;
+    EXPECT_EQ(ref->bound, rig::core::Bound::lower) << c.key;
+  }
 }

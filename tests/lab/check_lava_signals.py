@@ -34,6 +34,10 @@ import tempfile
 SKIP = 77
 
 
+# The loader asks a noise criterion for a rate bound or a stated waiver (docs/scenarios.md "Rate
+# fidelity"); these scenarios test the LAVA signals, not the filter.
+WAIVER = 'rate_fidelity_waiver = "a LAVA signal test, not the filter\'s rate fidelity"\n'
+
 def fetch_package(cache):
     """The unpacked lava-dispatcher package under `cache`, downloading it once."""
     root = os.path.join(cache, "root")
@@ -169,8 +173,8 @@ def main():
     with tempfile.TemporaryDirectory(prefix="rig-lava-") as tmp:
         scenario(os.path.join(tmp, "lava-pass.toml"), "lava-pass",
                  "variance_reduction_min = 10.0\nmean_shift_max = 5e-5\nreference_deviation_max = 1e-5\n"
-                 "board_resets_max = 0\nnumeric_fault_flags_equals = 0\n")
-        scenario(os.path.join(tmp, "lava-fail.toml"), "lava-fail", "variance_reduction_min = 1e9\n")
+                 "board_resets_max = 0\nnumeric_fault_flags_equals = 0\n" + WAIVER)
+        scenario(os.path.join(tmp, "lava-fail.toml"), "lava-fail", "variance_reduction_min = 1e9\n" + WAIVER)
         db = os.path.join(tmp, "r.sqlite")
         env = dict(os.environ, RIG_CONFIG="", RIG_DB="", RIG_PORT="", XDG_CONFIG_HOME=tmp)
         run = subprocess.run([args.rig, "run", tmp, "--format", "lava", "--db", db, "--dut", "SN-LAVA-1",

@@ -13,6 +13,7 @@
 #include <string>
 
 #include <gtest/gtest.h>
+#include "../common/rate_waiver.hpp"
 
 namespace robust {
 
@@ -90,7 +91,7 @@ inline std::string tiny_scenario(const std::string& name = "tiny", const std::st
          "\"\n[source]\nkind = \"synth\"\nmodel = \"paper\"\nsamples = 2000\nseed = 7\nrate_hz = 100.0\nbias = 2.4899\n" +
          extra_source +
          "[filter]\nform = \"paper\"\nmodel = \"paper\"\nq = \"model\"\nr_over_q = 100.0\n"
-         "[acceptance]\nvariance_reduction_min = 1.0\n";
+         "[acceptance]\n" + test_common::with_rate_waiver("variance_reduction_min = 1.0\n");
 }
 
 inline std::string emulator_flag() { return std::string(" --emulator ") + quote(RIG_EMULATOR); }

@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli.hpp"
+#include "../common/rate_waiver.hpp"
 
 // GCC says __SANITIZE_ADDRESS__, clang __has_feature(address_sanitizer).
 #if defined(__SANITIZE_ADDRESS__)
@@ -55,7 +56,7 @@ std::string replay_csv(std::size_t n, std::size_t odd_index = static_cast<std::s
 std::string replay_scenario(const std::string& file_line) {
   return "name = \"replayed\"\n[source]\nkind = \"replay\"\n" + file_line +
          "\n[filter]\nform = \"paper\"\nmodel = \"paper\"\nq = \"model\"\nr_over_q = 100.0\n"
-         "[acceptance]\nvariance_reduction_min = 0.5\n";
+         "[acceptance]\n" + test_common::with_rate_waiver("variance_reduction_min = 0.5\n");
 }
 
 }  // namespace
@@ -66,7 +67,7 @@ TEST(Numbers, ScenarioIntegersAreCheckedForTheirRealType) {
   // Before: window = 4294967297 ran with window 1, timeout_ms = 2147483648 became negative, baud
   // 2^32 was accepted.
   Workdir d;
-  expect_check_fails(d, with_link("window = 4294967297"), "s.toml:17: link.window", "must be 1 to 16, got 4294967297");
+  expect_check_fails(d, with_link("window = 4294967297"), "s.toml:18: link.window", "must be 1 to 16, got 4294967297");
   expect_check_fails(d, with_link("batch = 4294967424"), "link.batch", "must be 1 to 128");
   expect_check_fails(d, with_link("timeout_ms = 2147483648"), "link.timeout_ms", "must be 1 to 600000, got 2147483648");
   expect_check_fails(d, with_link("baud = 4294967296"), "link.baud", "must be 0 to 12000000, got 4294967296");
