@@ -309,3 +309,29 @@ TEST_F(RunCli, LogLevelTraceShowsEveryLinkFrame) {
       << slurp(err);
   EXPECT_NE(run(std::string(RIG_BINARY) + " --help").out.find("--log-level"), std::string::npos);
 }
+
+// Issue #19: a noise criterion without a rate bound is refused at load, exit 2, naming the line
+// and what is missing; with a stated waiver it loads, and `rig scenario check` and `rig run`
+// print the reason.
+TEST_F(RunCli, RateFidelityWaiverIsRequiredAndPrinted) {
+  const auto bare = scenario("bare", "", "variance_reduction_min = 1.0\nrate_fidelity_waiver = \"\"\n", 4000);
+  Cmd e = run(std::string(RIG_BINARY) + " scenario check " + bare.string() + " 2>&1");
+  EXPECT_EQ(e.code, 2) << e.out;
+  EXPECT_NE(e.out.find(bare.string() + ":16: acceptance.rate_fidelity_waiver: expected the reason"), std::string::npos)
+      << e.out;
+  const auto none = scenario("none", "", "variance_reduction_min = 1.0\ndc_gain_expected_min = 0\n", 4000);
+  Cmd z = run(std::string(RIG_BINARY) + " scenario check " + none.string() + " 2>&1");
+  EXPECT_EQ(z.code, 2) << z.out;
+  EXPECT_NE(z.out.find(none.string() + ":16: acceptance.dc_gain_expected_min: a lower limit of 0 bounds nothing"),
+            std::string::npos) << z.out;
+
+  const auto waived = scenario("waived", "", "variance_reduction_min = 1.0\nrate_fidelity_waiver = \"a CLI test\"\n", 4000);
+  const std::string note = waived.string() + ":16: acceptance.rate_fidelity_waiver: rate fidelity not judged "
+                           "(acceptance.variance_reduction_min without dc_gain_expected_min): a CLI test";
+  Cmd c = run(std::string(RIG_BINARY) + " scenario check " + waived.string() + " 2>&1");
+  EXPECT_EQ(c.code, 0) << c.out;
+  EXPECT_NE(c.out.find("  note: " + note), std::string::npos) << c.out;
+  Cmd r = run(rig("run " + waived.string() + " --db " + db_ + " 2>&1"));
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("  note: " + note), std::string::npos) << r.out;
+}
