@@ -103,7 +103,7 @@ TEST(Text, InputsThatHitKnownTomlPlusPlusFaultsEndInASyntaxError) {
     std::string text, why;
   };
   for (const Case& c : {Case{"[[[1]]]\n", "t.toml:1: TOML syntax"}, Case{"name = \"x\"\n[\n[source]\n", "TOML syntax"},
-                        Case{tiny_scenario() + "bias2 = 2.5\xC2\xB0\n", "t.toml:16: TOML syntax"},
+                        Case{tiny_scenario() + "bias2 = 2.5\xC2\xB0\n", "t.toml:17: TOML syntax"},
                         Case{"a = 1 \xD0\x96\n", "t.toml:1: TOML syntax"},
                         Case{"s = \"\"\"\\\n\xC2\xA7\"\"\"\n", "name: required string is missing"}}) {
     d.write("t.toml", c.text);
