@@ -148,7 +148,7 @@ struct Scenario {
   CalibrationSpec calibration;
   ScoringSpec scoring;
   std::vector<Criterion> acceptance;  // in the order the file states them
-  std::vector<std::string> notes;     // "file:line: key: ..." for retired keys; printed, not fatal
+  std::vector<std::string> notes;     // "file:line: key: ..." for retired keys and a rate-fidelity waiver; printed, not fatal
   std::string rate_fidelity_waiver;   // [acceptance] rate_fidelity_waiver: why no rate bound (empty: none needed)
 };
 
