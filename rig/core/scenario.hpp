@@ -195,7 +195,8 @@ struct Scenario {
   std::optional<ExamSpec> exam;
   std::optional<ExamDraw> drawn;      // set by draw_exam()
   std::vector<Criterion> acceptance;  // [board]'s, then [acceptance]'s in the order the file states them
-  std::vector<std::string> notes;     // "file:line: key: ..." for retired keys; printed, not fatal
+  std::vector<std::string> notes;     // "file:line: key: ..." for retired keys and a rate-fidelity waiver; printed, not fatal
+  std::string rate_fidelity_waiver;   // [acceptance] rate_fidelity_waiver: why no rate bound (empty: none needed)
 };
 
 // `rig run --record FILE --column NAME --rate HZ --samples N`: a replay scenario's [source] from

@@ -22,6 +22,7 @@
 
 #include "../common/cli_support.hpp"
 #include "rig/db/results_db.hpp"
+#include "../common/rate_waiver.hpp"
 
 namespace fs = std::filesystem;
 
@@ -48,7 +49,7 @@ class RunCli : public ::testing::Test {
     std::ofstream f(p);
     f << "name = \"" << name << "\"\n[source]\nkind = \"synth\"\nmodel = \"paper\"\nsamples = " << samples
       << "\nseed = 42\nbias = 2.4899\n[filter]\nform = \"paper\"\nmodel = \"fit\"\nr_over_q = 100.0\n[link]\n"
-      << extra_link << "\n[acceptance]\n" << acceptance << "\n";
+      << extra_link << "\n[acceptance]\n" << test_common::with_rate_waiver(acceptance) << "\n";
     return p;
   }
   std::string rig(const std::string& args) const {
@@ -176,7 +177,7 @@ TEST_F(RunCli, SignalInsideTheCalibrationSegmentIsAnError) {
   std::ofstream(p) << "name = \"early\"\n[source]\nkind = \"synth\"\nsamples = 4000\nseed = 7\n"
                       "[[signals]]\nkind = \"step\"\nstart_s = 5.0\namplitude = 0.05\n"
                       "[filter]\nform = \"paper\"\nmodel = \"paper\"\nr_over_q = 1.0\n"
-                      "[acceptance]\nvariance_reduction_min = 1.5\n";
+                      "[acceptance]\n" + test_common::with_rate_waiver("variance_reduction_min = 1.5\n");
   Cmd r = run(rig("run " + p.string() + " --db " + db_ + " 2>&1"));
   EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_NE(r.out.find("calibrate: "), std::string::npos) << r.out;
@@ -365,4 +366,30 @@ TEST_F(RunCli, SlowLineTheRigKnowsNothingOfStillEndsWithAVerdict) {
   EXPECT_EQ(run0["status"], "passed");
   // Bounds (tests/core/test_phases.cpp): link 3000 + 2 x 66.7 + 80 ms, progress that + 3 x 213 ms.
   EXPECT_GT(run0["phase_seconds"]["stream"].get<double>(), 3.853) << run0["phase_seconds"].dump();
+}
+
+// Issue #19: a noise criterion without a rate bound is refused at load, exit 2, naming the line
+// and what is missing; with a stated waiver it loads, and `rig scenario check` and `rig run`
+// print the reason.
+TEST_F(RunCli, RateFidelityWaiverIsRequiredAndPrinted) {
+  const auto bare = scenario("bare", "", "variance_reduction_min = 1.0\nrate_fidelity_waiver = \"\"\n", 4000);
+  Cmd e = run(std::string(RIG_BINARY) + " scenario check " + bare.string() + " 2>&1");
+  EXPECT_EQ(e.code, 2) << e.out;
+  EXPECT_NE(e.out.find(bare.string() + ":16: acceptance.rate_fidelity_waiver: expected the reason"), std::string::npos)
+      << e.out;
+  const auto none = scenario("none", "", "variance_reduction_min = 1.0\ndc_gain_expected_min = 0\n", 4000);
+  Cmd z = run(std::string(RIG_BINARY) + " scenario check " + none.string() + " 2>&1");
+  EXPECT_EQ(z.code, 2) << z.out;
+  EXPECT_NE(z.out.find(none.string() + ":16: acceptance.dc_gain_expected_min: a lower limit of 0 bounds nothing"),
+            std::string::npos) << z.out;
+
+  const auto waived = scenario("waived", "", "variance_reduction_min = 1.0\nrate_fidelity_waiver = \"a CLI test\"\n", 4000);
+  const std::string note = waived.string() + ":16: acceptance.rate_fidelity_waiver: rate fidelity not judged "
+                           "(acceptance.variance_reduction_min without dc_gain_expected_min): a CLI test";
+  Cmd c = run(std::string(RIG_BINARY) + " scenario check " + waived.string() + " 2>&1");
+  EXPECT_EQ(c.code, 0) << c.out;
+  EXPECT_NE(c.out.find("  note: " + note), std::string::npos) << c.out;
+  Cmd r = run(rig("run " + waived.string() + " --db " + db_ + " 2>&1"));
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("  note: " + note), std::string::npos) << r.out;
 }
