@@ -346,7 +346,7 @@ TEST(ScenarioBoard, EachStatedKeyIsACriterionBeforeTheAcceptanceTable) {
   EXPECT_EQ(s.board.board_id, 7u);
   EXPECT_EQ(s.board.firmware_min, (1u << 16) | 2u);
   EXPECT_EQ(s.board.clock_hz, 150e6);
-  EXPECT_EQ(s.board.clock_source, "b.toml:16");
+  EXPECT_EQ(s.board.clock_source, "b.toml:17");
   ASSERT_EQ(s.acceptance.size(), 5u);
   const std::vector<std::pair<std::string, std::string>> want = {{"board_arithmetic_mismatch", "board.arithmetic"},
                                                                  {"board_id_mismatch", "board.board_id"},
@@ -359,18 +359,18 @@ TEST(ScenarioBoard, EachStatedKeyIsACriterionBeforeTheAcceptanceTable) {
   }
   EXPECT_EQ(s.acceptance[0].comparator, rig::core::Comparator::equal);
   EXPECT_EQ(s.acceptance[0].upper, 0.0);
-  EXPECT_EQ(s.acceptance[0].line, 13);
+  EXPECT_EQ(s.acceptance[0].line, 14);
   EXPECT_EQ(s.acceptance[3].comparator, rig::core::Comparator::at_most);
   EXPECT_EQ(s.acceptance[3].upper, 0.01);
 }
 
 TEST(ScenarioBoard, BadValuesAreNamed) {
   const std::string base = std::string(kValid) + "[board]\n";
-  expect_error(base + "arithmetic = \"ieee\"\n", {"bad.toml:13", "board.arithmetic", "expected one of \"c3x\", \"ieee32\", \"double\""});
+  expect_error(base + "arithmetic = \"ieee\"\n", {"bad.toml:14", "board.arithmetic", "expected one of \"c3x\", \"ieee32\", \"double\""});
   expect_error(base + "arithmetic = 1\n", {"board.arithmetic", "expected a string"});
   expect_error(base + "firmware_min = \"1\"\n", {"board.firmware_min", "MAJOR.MINOR"});
   expect_error(base + "firmware_min = \"70000.1\"\n", {"board.firmware_min", "0..65535"});
-  expect_error(base + "board_id = 4294967296\n", {"bad.toml:13", "board.board_id"});
+  expect_error(base + "board_id = 4294967296\n", {"bad.toml:14", "board.board_id"});
   expect_error(base + "clock_hz = 0\n", {"board.clock_hz", "> 0"});
   expect_error(base + "clock_tolerance = 0.01\n", {"board.clock_tolerance", "needs clock_hz"});
   expect_error(base + "arith = \"c3x\"\n", {"board.arith", "unknown key"});
@@ -464,7 +464,7 @@ TEST(ScenarioExam, LogRangesAreDrawnLogUniformly) {
 }
 
 TEST(ScenarioExam, BadEnvelopesAreNamed) {
-  expect_error(std::string(kValid) + "[exam]\nforms = [\"kalman\"]\n", {"bad.toml:13", "exam.forms", "filter forms (\"paper\", \"arma\" or \"steady\")"});
+  expect_error(std::string(kValid) + "[exam]\nforms = [\"kalman\"]\n", {"bad.toml:14", "exam.forms", "filter forms (\"paper\", \"arma\" or \"steady\")"});
   expect_error(std::string(kValid) + "[exam]\nforms = []\n", {"exam.forms", "states no form"});
   expect_error(std::string(kValid) + "[exam]\nr_over_q = [5.0, 1.0]\n", {"exam.r_over_q", "0 < lo <= hi"});
   expect_error(std::string(kValid) + "[exam]\np0 = [0.0, 1.0]\n", {"exam.p0", "0 < lo <= hi"});
@@ -489,6 +489,7 @@ TEST(ScenarioBoard, FullScaleRefusesARecordThatLeavesIt) {
   s.board.full_scale = 300.0;
   EXPECT_NO_THROW((void)rig::core::source_phase(s));
   expect_error(std::string(kValid) + "[board]\nfull_scale = -1\n", {"board.full_scale", "> 0"});
+}
 
 // Rate fidelity (issue #19): a filter that blocks the rate passes a noise criterion too, so one
 // needs its companion, a lower bound on the DC gain (and the bandwidth where a [dynamics] test
