@@ -1,6 +1,6 @@
 # Your own adversary (issue #19 item 8): rig-mitm sits between the rig and the real vc33-emu and
 # lies on the board's behalf (docs/emulator.md section 10); adversary_tests runs the real rig
-# binary on scenarios of the acceptance set through it.
+# binary on scenarios of the acceptance set through it, one CTest test per adversary.
 if(NOT TARGET vc33-emu OR NOT TARGET rig)
   return()
 endif()
@@ -9,3 +9,9 @@ target_link_libraries(rig-mitm PRIVATE dsp_wire dsp_c3x hostio rig_warnings)
 # It relays every byte of a 600 000-sample run: not at the tests' -O0.
 target_compile_options(rig-mitm PRIVATE $<$<CONFIG:Release>:-O2>)
 
+add_executable(adversary_tests test_adversary.cpp)
+target_link_libraries(adversary_tests PRIVATE rig_warnings GTest::gtest_main fmt::fmt nlohmann_json::nlohmann_json)
+target_compile_definitions(adversary_tests PRIVATE RIG_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  RIG_BINARY="$<TARGET_FILE:rig>" RIG_EMULATOR="$<TARGET_FILE:vc33-emu>" RIG_MITM="$<TARGET_FILE:rig-mitm>")
+add_dependencies(adversary_tests rig vc33-emu rig-mitm)
+gtest_discover_tests(adversary_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
