@@ -243,6 +243,40 @@ TEST(RigMitm, RefusesAnUnknownMutantAndAMissingEmulator) {
   EXPECT_EQ(run(fmt::format("env -u RIG_MITM_EMULATOR {} --pty 2>/dev/null", RIG_MITM)).code, 2);
 }
 
+// The clean relay is transparent: on the same exam (--seed) every criterion has the same value
+// and verdict with and without it, also when the board reboots mid-run (`--defect resetting`: the
+// rig restarts the link through the relay) and when it latches faults (numeric-fault).
+TEST(RigMitm, ACleanRelayChangesNoCriterionValue) {
+  const fs::path dir = fs::temp_directory_path() / ("rig-adversary-" + std::to_string(::getpid()) + "-transparent");
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string db = (dir / "r.sqlite").string();
+  auto criteria = [&](const std::string& emulator, const std::string& scenario, const std::string& args) {
+    const Cmd r = run(fmt::format("RIG_MITM_EMULATOR={} {} run {} --seed 77 --db {} --json --emulator {} --port 'emulator:{}' 2>/dev/null",
+                                  RIG_EMULATOR, RIG_BINARY, (kSet / (scenario + ".toml")).string(), db, emulator, args));
+    std::map<std::string, std::string> out;
+    if (r.out.empty() || r.out.front() != '{') {
+      ADD_FAILURE() << emulator << " " << scenario << ": no JSON (exit " << r.code << ")";
+      return out;
+    }
+    const auto doc = nlohmann::json::parse(r.out);
+    const Cmd show = run(fmt::format("{} show {} --db {} --json", RIG_BINARY, doc["runs"][0]["id"].get<std::int64_t>(), db));
+    const auto stored = nlohmann::json::parse(show.out);
+    for (const auto& c : stored["criteria"])
+      out[c["metric"].get<std::string>()] = c["value"].dump() + (c["pass"].get<bool>() ? " pass" : " FAIL");
+    out["(exit)"] = std::to_string(r.code);
+    return out;
+  };
+  for (const auto& [scenario, args] : std::vector<std::pair<std::string, std::string>>{
+           {"numeric-fault", "--board-id 1"}, {"filter-100hz", "--defect resetting"}}) {
+    const auto direct = criteria(RIG_EMULATOR, scenario, args);
+    const auto relayed = criteria(RIG_MITM, scenario, "--mutant clean " + args);
+    EXPECT_GT(direct.size(), 1u) << scenario;
+    EXPECT_EQ(relayed, direct) << scenario << " " << args;
+  }
+  if (!::testing::Test::HasFailure()) fs::remove_all(dir);
+}
+
 TEST_P(Adversary, IsRejectedByTheDocumentedCriterion) {
   const auto rows = read_table();
   const auto row = std::find_if(rows.begin(), rows.end(), [](const Row& r) { return base_name(r.mutant) == GetParam(); });
