@@ -131,8 +131,9 @@ std::vector<MetricDef> build_registry() {
   add({"fault_flags_disagreement", G::conformance, U::bitmask, S::whole,
        "fault bits where the board and its bit-exact model disagree: a fault the model latched that the board hides, "
        "or one the board reports that the model never latched",
-       "(ERROR NUMERIC during the stream OR STATUS fault_flags at its end) XOR `modelled_fault_flags`; detail "
-       "`hidden`, `unexplained`", {{"fault_flags_disagreement_equals", B::equal}}, 0.0});
+       "(STATUS fault_flags at the end XOR `modelled_fault_flags`) OR (ERROR NUMERIC bits the model never latched) OR "
+       "(the model's bits when it latched some and no ERROR NUMERIC came during the stream: the protocol requires one); "
+       "detail `hidden`, `unexplained`, `error_numeric_missing`", {{"fault_flags_disagreement_equals", B::equal}}, 0.0});
   add({"board_arithmetic_mismatch", G::conformance, U::one, S::stream,
        "1 when the board's HELLO float_format is not the arithmetic the scenario accepts, else 0",
        "HELLO float_format against `[board] arithmetic`; the host's models are always the stated arithmetic's",

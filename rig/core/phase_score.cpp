@@ -195,13 +195,22 @@ void score_conformance(const ScoreInput& in, const Series& s, MetricSheet& sheet
   sheet.add("modelled_fault_flags", static_cast<double>(modelled.faults()), {{"bits", fault_bit_names(modelled.faults())}});
   // The board's fault bits against the model's, both ways: a fault the model latched and the
   // board hides, or one the board reports that the model never latched.
+  // Two reports are compared, each with the model: the STATUS after the stream must hold exactly
+  // the model's bits, and the ERROR NUMERIC the board must send when a fault first latches
+  // (docs/protocol.md 6.4) must have come, with bits the model latched, exactly when the model
+  // latched any (it reports the first latch only, so it may hold fewer). A board that keeps
+  // quiet during the stream and owns up only when asked fails too.
   {
-    const std::uint32_t reported = in.capture.stats.board_numeric_flags | in.capture.end_fault_flags.value_or(0);
-    const std::uint32_t disagree = reported ^ modelled.faults();
-    sheet.add("fault_flags_disagreement", static_cast<double>(disagree),
-              {{"board", reported}, {"model", modelled.faults()}, {"board_bits", fault_bit_names(reported)},
-               {"model_bits", fault_bit_names(modelled.faults())}, {"hidden", fault_bit_names(modelled.faults() & ~reported)},
-               {"unexplained", fault_bit_names(reported & ~modelled.faults())}});
+    const std::uint32_t model = modelled.faults();
+    const std::uint32_t during = in.capture.stats.board_numeric_flags, at_end = in.capture.end_fault_flags.value_or(0);
+    const std::uint32_t reported = during | at_end;
+    const bool error_missing = model != 0 && during == 0;
+    const std::uint32_t disagree = (at_end ^ model) | (during & ~model) | (error_missing ? model : 0u);
+    nlohmann::json detail = {{"board", reported}, {"model", model}, {"during_stream", during}, {"at_end", at_end},
+                             {"board_bits", fault_bit_names(reported)}, {"model_bits", fault_bit_names(model)},
+                             {"hidden", fault_bit_names(model & ~at_end)}, {"unexplained", fault_bit_names(reported & ~model)}};
+    if (error_missing) detail["error_numeric_missing"] = "the model latched a fault and no ERROR NUMERIC came during the stream";
+    sheet.add("fault_flags_disagreement", static_cast<double>(disagree), std::move(detail));
   }
   // FILTERED cycles below what the arithmetic needs: the model counts every instruction of a
   // straight-line routine with no parallel MPYF || ADDF; a board cannot run the same arithmetic in

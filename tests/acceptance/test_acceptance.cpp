@@ -242,7 +242,7 @@ TEST(FreshExam, EveryRunDrawsItsOwnAndItsSeedReproducesItWordForWord) {
     const auto doc = nlohmann::json::parse(r.out);
     for (const auto& run_doc : doc["runs"]) runs[run_doc["scenario"].get<std::string>()].push_back(run_doc);
   }
-  ASSERT_EQ(runs.size(), 4u);
+  ASSERT_EQ(runs.size(), 6u);
   for (const auto& [scenario, pair] : runs) {
     ASSERT_EQ(pair.size(), 2u);
     EXPECT_EQ(pair[0]["seed_source"], "drawn") << scenario;
@@ -259,8 +259,8 @@ TEST(FreshExam, EveryRunDrawsItsOwnAndItsSeedReproducesItWordForWord) {
       if (m["name"] == "exam_seed") stored = m["detail"]["exact"] == pair[0]["seed"];
     EXPECT_TRUE(stored) << scenario;
   }
-  // Reproduce filter-100hz's first run and order4-forms's second from their seeds.
-  for (const auto& [scenario, which] : {std::pair<std::string, int>{"filter-100hz", 0}, {"order4-forms", 1}}) {
+  // Reproduce filter-100hz's first run and order4-arma's second from their seeds.
+  for (const auto& [scenario, which] : {std::pair<std::string, int>{"filter-100hz", 0}, {"order4-arma", 1}}) {
     const auto& original = runs[scenario][static_cast<std::size_t>(which)];
     const std::string seed = std::to_string(original["seed"].get<std::uint64_t>());
     const Cmd r = run(fmt::format("{} run {} --db {} --json --seed {} --emulator {} 2>{}", RIG_BINARY,

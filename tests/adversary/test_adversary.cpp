@@ -38,7 +38,7 @@ struct Row {
   std::vector<std::string> scenarios;  // files of the set it runs, by stem
   bool pinned = false;                 // a copy of them with [board] board_id and firmware_min pinned
   std::string exam;                    // "fresh", "--seed N" or "memorised"
-  std::string form;                    // with --seed: the filter form order4-forms must draw
+  std::string form;                    // with --seed: the filter form the exam must draw
   bool passes = false;                 // the clean proxy
   bool gap = false;                    // "not caught": the rig passes it (a known gap)
   std::vector<std::string> rejected_by;

@@ -52,14 +52,24 @@ std::vector<std::pair<std::string, std::uint64_t>> fields_of(const drivers::Filt
 
 // field -> the scenario of scenarios/acceptance/ that must send it with a value a board cannot assume.
 const std::map<std::string, std::string> kExercisedBy = {
-    {"form", "order4-forms"},          {"p", "order4-forms"},           {"q", "order4-forms"},
-    {"phi_word[0]", "filter-100hz"},   {"phi_word[1]", "filter-100hz"}, {"phi_word[2]", "order4-forms"},
-    {"phi_word[3]", "order4-forms"},   {"theta_word[0]", "order4-forms"}, {"theta_word[1]", "order4-forms"},
-    {"theta_word[2]", "order4-forms"}, {"q_word", "filter-100hz"},      {"r_word", "filter-100hz"},
-    {"p0_word", "filter-100hz"},       {"gain_word[0]", "filter-100hz"}, {"gain_word[1]", "filter-100hz"},
-    {"gain_word[2]", "order4-forms"},  {"gain_word[3]", "order4-forms"}, {"bias_word", "filter-100hz"},
-    {"trend1_word", "filter-100hz"},   {"trend2_word", "order4-forms"}, {"dt_word", "paced-1khz"},
+    {"form", "order4-arma"},           {"p", "order4-arma"},             {"q", "order4-arma"},
+    {"phi_word[0]", "filter-100hz"},   {"phi_word[1]", "filter-100hz"},  {"phi_word[2]", "order4-paper"},
+    {"phi_word[3]", "order4-paper"},   {"theta_word[0]", "order4-arma"}, {"theta_word[1]", "order4-arma"},
+    {"theta_word[2]", "order4-arma"},  {"q_word", "filter-100hz"},       {"r_word", "filter-100hz"},
+    {"p0_word", "filter-100hz"},       {"gain_word[0]", "order4-steady"}, {"gain_word[1]", "order4-steady"},
+    {"gain_word[2]", "order4-steady"}, {"gain_word[3]", "order4-steady"}, {"bias_word", "filter-100hz"},
+    {"trend1_word", "filter-100hz"},   {"trend2_word", "order4-arma"},   {"dt_word", "paced-1khz"},
 };
+
+// The words a form reads (kf_core.c): theta only ARMA, the gain words only STEADY, P0 not STEADY.
+// A scenario exercises a field only in a form that reads it.
+bool form_reads(const std::string& field, std::uint64_t form) {
+  const auto f = static_cast<drivers::FilterForm>(form);
+  if (field.rfind("theta_word", 0) == 0) return f == drivers::FilterForm::arma;
+  if (field.rfind("gain_word", 0) == 0) return f == drivers::FilterForm::steady;
+  if (field == "p0_word") return f != drivers::FilterForm::steady;
+  return true;
+}
 
 struct Sent {
   std::map<std::string, std::set<std::uint64_t>> values;  // field -> values over the draws
@@ -93,7 +103,7 @@ std::map<std::string, Sent> what_the_set_sends() {
 
 TEST(ExamCoverage, EveryConfigureFieldIsSentWithAValueABoardCannotAssume) {
   const auto sent = what_the_set_sends();
-  ASSERT_EQ(sent.size(), 4u);
+  ASSERT_EQ(sent.size(), 6u);
   std::set<std::string> all_fields;
   for (const auto& [field, v] : fields_of(drivers::FilterConfig{})) {
     all_fields.insert(field);
@@ -103,6 +113,8 @@ TEST(ExamCoverage, EveryConfigureFieldIsSentWithAValueABoardCannotAssume) {
     const auto& values = sent.at(row->second).values.at(field);
     bool unassumable = false;
     for (std::uint64_t x : values) unassumable |= x != assumed(field);
+    for (std::uint64_t form : sent.at(row->second).values.at("form"))
+      EXPECT_TRUE(form_reads(field, form)) << field << ": " << row->second << " sends it in a form that does not read it";
     EXPECT_TRUE(unassumable) << field << ": " << row->second << " only ever sends the value a board could assume, 0x"
                              << std::hex << assumed(field);
     // And the set as a whole sends it with more than one value.
@@ -111,8 +123,10 @@ TEST(ExamCoverage, EveryConfigureFieldIsSentWithAValueABoardCannotAssume) {
     EXPECT_GE(across.size(), 2u) << field << " takes one value in every run of the set: a board can learn it";
   }
   for (const auto& [field, scenario] : kExercisedBy) EXPECT_TRUE(all_fields.count(field)) << "no CONFIGURE field " << field;
-  // Every form, and a form that changes from run to run in one scenario.
-  EXPECT_EQ(sent.at("order4-forms").values.at("form").size(), 3u);
+  // Every run of the set sends every form.
+  std::set<std::uint64_t> forms;
+  for (const auto& [name, s] : sent) forms.insert(s.values.at("form").begin(), s.values.at("form").end());
+  EXPECT_EQ(forms.size(), 3u);
 }
 
 TEST(ExamCoverage, ALongRunAndInputsNearTheFullScale) {

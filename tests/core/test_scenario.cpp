@@ -101,7 +101,7 @@ TEST(Scenario, ShippedScenariosAllLoad) {
     ++acceptance;
   }
   for (const char* g : {"noise", "dynamics", "conformance", "health"}) EXPECT_TRUE(groups.count(g)) << g;
-  EXPECT_EQ(acceptance, 4);
+  EXPECT_EQ(acceptance, 6);
   // paper.toml reproduces the paper on the C3x too.
   Scenario paper = rig::core::load_scenario(fs::path(RIG_SOURCE_DIR) / "scenarios/paper.toml");
   ASSERT_TRUE(paper.board.arithmetic.has_value());
