@@ -544,7 +544,8 @@ const bool registered = rig::cli::register_command(
        sub.add_option("--seed", o->seed,
                       "Seed of every run (synthesis and [exam] draws; default: the scenario's seed, else a fresh one "
                       "per run, printed and stored): a run's stored seed reproduces its words exactly")
-           ->check(CLI::Range(std::uint64_t{0}, std::numeric_limits<std::uint64_t>::max()));
+           // As a scenario's `seed` (a TOML integer >= 0): the database keeps it as a signed 64-bit integer.
+           ->check(CLI::Range(std::uint64_t{0}, static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max())));
        sub.add_option("--record", o->record, "Replay this record instead of the scenario's [source] file (relative to "
                                              "the current directory)");
        sub.add_option("--column", o->column, "CSV value column of the record: header name or 0-based index");

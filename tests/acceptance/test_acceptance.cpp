@@ -284,6 +284,22 @@ TEST(FreshExam, EveryRunDrawsItsOwnAndItsSeedReproducesItWordForWord) {
   fs::remove_all(dir);
 }
 
+// --seed takes what a scenario's seed takes, 0 .. 2^63 - 1 (the database's signed 64-bit column):
+// one more is refused before any run, not wrapped.
+TEST(FreshExam, ASeedBeyondWhatIsStoredIsRefused) {
+  const fs::path db = fs::temp_directory_path() / ("rig-seed-range-" + std::to_string(::getpid()) + ".sqlite");
+  const Cmd r = run(fmt::format("{} run {} --db {} --seed 9223372036854775808 --emulator {} 2>&1", RIG_BINARY,
+                                (kSet / "numeric-fault.toml").string(), db.string(), RIG_EMULATOR));
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("--seed"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(db));
+  const Cmd ok = run(fmt::format("{} run {} --db {} --seed 9223372036854775807 --json --emulator {} 2>/dev/null", RIG_BINARY,
+                                 (kSet / "numeric-fault.toml").string(), db.string(), RIG_EMULATOR));
+  EXPECT_EQ(ok.code, 0) << ok.out;
+  EXPECT_EQ(nlohmann::json::parse(ok.out)["runs"][0]["seed"].get<std::uint64_t>(), 9223372036854775807ull);
+  fs::remove(db);
+}
+
 INSTANTIATE_TEST_SUITE_P(Cases, AcceptanceSet, ::testing::ValuesIn(kCases),
                          [](const ::testing::TestParamInfo<std::string>& i) { return test_name(i.param); });
 
