@@ -26,6 +26,7 @@
 #include <nlohmann/json.hpp>
 
 #include "../common/cli_support.hpp"
+#include "../common/doc_table.hpp"
 
 namespace fs = std::filesystem;
 
@@ -51,21 +52,6 @@ struct Row {
   std::map<std::string, Expectation> by_scenario;
 };
 
-std::vector<std::string> cells(const std::string& line) {
-  std::vector<std::string> out;
-  std::string cell;
-  for (std::size_t i = 1; i < line.size(); ++i) {
-    if (line[i] == '|') {
-      const auto b = cell.find_first_not_of(' '), e = cell.find_last_not_of(' ');
-      out.push_back(b == std::string::npos ? std::string() : cell.substr(b, e - b + 1));
-      cell.clear();
-    } else {
-      cell += line[i];
-    }
-  }
-  return out;
-}
-
 std::string unquote(std::string s) {
   s.erase(std::remove(s.begin(), s.end(), '`'), s.end());
   return s;
@@ -89,28 +75,13 @@ Expectation parse_cell(const std::string& cell) {
 
 // The table between the BEGIN/END ACCEPTANCE MATRIX markers of docs/emulator.md.
 std::vector<Row> read_matrix() {
-  const std::string doc = slurp(fs::path(RIG_SOURCE_DIR) / "docs/emulator.md");
-  const auto begin = doc.find("<!-- BEGIN ACCEPTANCE MATRIX");
-  const auto end = doc.find("<!-- END ACCEPTANCE MATRIX -->");
-  if (begin == std::string::npos || end == std::string::npos) throw std::runtime_error("docs/emulator.md: no acceptance matrix");
-  std::istringstream lines(doc.substr(begin, end - begin));
-  std::string line;
-  std::getline(lines, line);  // the marker
-  std::vector<std::string> header;
+  const auto table = rig::test::read_doc_table((fs::path(RIG_SOURCE_DIR) / "docs/emulator.md").string(), "ACCEPTANCE MATRIX");
   std::vector<Row> rows;
-  while (std::getline(lines, line)) {
-    if (line.rfind("|", 0) != 0) continue;
-    auto c = cells(line);
-    if (header.empty()) {
-      header = c;
-      continue;
-    }
-    if (c[0].rfind("---", 0) == 0 || c[0].rfind("-", 0) == 0) continue;
-    if (c.size() != header.size()) throw std::runtime_error("matrix row with " + std::to_string(c.size()) + " cells: " + line);
+  for (const auto& c : table.rows) {
     Row r;
     r.name = unquote(c[0]);
     r.how = unquote(c[1]);
-    for (std::size_t i = 2; i < c.size(); ++i) r.by_scenario[header[i]] = parse_cell(c[i]);
+    for (std::size_t i = 2; i < c.size(); ++i) r.by_scenario[table.header[i]] = parse_cell(c[i]);
     rows.push_back(std::move(r));
   }
   return rows;

@@ -22,6 +22,7 @@
 #include <nlohmann/json.hpp>
 
 #include "../common/cli_support.hpp"
+#include "../common/doc_table.hpp"
 
 namespace fs = std::filesystem;
 
@@ -44,21 +45,6 @@ struct Row {
   std::vector<std::string> rejected_by;
 };
 
-std::vector<std::string> cells(const std::string& line) {
-  std::vector<std::string> out;
-  std::string cell;
-  for (std::size_t i = 1; i < line.size(); ++i) {
-    if (line[i] == '|') {
-      const auto b = cell.find_first_not_of(' '), e = cell.find_last_not_of(' ');
-      out.push_back(b == std::string::npos ? std::string() : cell.substr(b, e - b + 1));
-      cell.clear();
-    } else {
-      cell += line[i];
-    }
-  }
-  return out;
-}
-
 std::vector<std::string> quoted(const std::string& cell) {
   std::vector<std::string> out;
   static const std::regex q(R"(`([^`]+)`)");
@@ -68,26 +54,13 @@ std::vector<std::string> quoted(const std::string& cell) {
 
 // The table between the BEGIN/END ADVERSARY TABLE markers of docs/emulator.md.
 std::vector<Row> read_table() {
-  const std::string doc = slurp(fs::path(RIG_SOURCE_DIR) / "docs/emulator.md");
-  const auto begin = doc.find("<!-- BEGIN ADVERSARY TABLE");
-  const auto end = doc.find("<!-- END ADVERSARY TABLE -->");
-  if (begin == std::string::npos || end == std::string::npos) throw std::runtime_error("docs/emulator.md: no adversary table");
-  std::istringstream lines(doc.substr(begin, end - begin));
-  std::string line;
-  std::getline(lines, line);  // the marker
-  std::vector<std::string> header;
+  const auto table = rig::test::read_doc_table((fs::path(RIG_SOURCE_DIR) / "docs/emulator.md").string(), "ADVERSARY TABLE");
+  if (table.header != std::vector<std::string>{"adversary", "what it does", "scenarios", "exam", "rejected by"})
+    throw std::runtime_error("adversary table header: " + (table.header.empty() ? std::string() : table.header[0]));
   std::vector<Row> rows;
-  while (std::getline(lines, line)) {
-    if (line.rfind("|", 0) != 0) continue;
-    const auto c = cells(line);
-    if (header.empty()) {
-      header = c;
-      if (header != std::vector<std::string>{"adversary", "what it does", "scenarios", "exam", "rejected by"})
-        throw std::runtime_error("adversary table header: " + line);
-      continue;
-    }
-    if (c[0].rfind("-", 0) == 0) continue;
-    if (c.size() != header.size()) throw std::runtime_error("adversary row with " + std::to_string(c.size()) + " cells: " + line);
+  for (std::size_t k = 0; k < table.rows.size(); ++k) {
+    const auto& c = table.rows[k];
+    const std::string& line = table.lines[k];
     Row r;
     const auto name = quoted(c[0]);
     if (name.size() != 1) throw std::runtime_error("adversary cell must quote one NAME[:PARAM]: " + line);
