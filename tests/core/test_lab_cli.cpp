@@ -516,8 +516,8 @@ TEST_F(LabCli, FoldersRecurseSortedSuitesListScenariosAndEachRunsOnce) {
   const fs::path shared = test_common::shared_dir_for_loading(RIG_SHARED_DIR, dir_);
   l = run(rig_plain(std::string("run ") + RIG_SOURCE_DIR + "/scenarios/nightly --list --shared " + shared.string()));
   EXPECT_EQ(l.code, 0) << l.out;
-  EXPECT_NE(l.out.find("12 scenario(s); nothing was run"), std::string::npos) << l.out;
-  for (const char* name : {"paper", "paper-exact", "rate-fidelity", "soak", "link-faults", "replay-static", "filter-100hz",
+  EXPECT_NE(l.out.find("13 scenario(s); nothing was run"), std::string::npos) << l.out;
+  for (const char* name : {"paper", "paper-exact", "rate-fidelity", "soak", "index-2e24", "link-faults", "replay-static", "filter-100hz",
                            "numeric-fault", "order4-arma", "order4-paper", "order4-steady", "paced-1khz"})
     EXPECT_NE(l.out.find(std::string(name) + " "), std::string::npos) << name << "\n" << l.out;
   for (const auto& f : fs::recursive_directory_iterator(fs::path(RIG_SOURCE_DIR) / "scenarios"))

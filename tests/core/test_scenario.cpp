@@ -75,7 +75,7 @@ TEST(Scenario, ShippedScenariosAllLoad) {
     EXPECT_EQ(s.sha256.size(), 64u);
     ++count;
   }
-  EXPECT_EQ(count, 6);
+  EXPECT_EQ(count, 7);
   // The board-acceptance set: together it judges noise, dynamics, conformance and health; every
   // file holds the board bit-exact, pins the C3x arithmetic and the clock, draws its seed per run
   // and checks the end state and the fault agreement.
