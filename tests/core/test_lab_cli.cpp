@@ -522,6 +522,11 @@ TEST_F(LabCli, FoldersRecurseSortedSuitesListScenariosAndEachRunsOnce) {
     EXPECT_NE(l.out.find(std::string(name) + " "), std::string::npos) << name << "\n" << l.out;
   for (const auto& f : fs::recursive_directory_iterator(fs::path(RIG_SOURCE_DIR) / "scenarios"))
     EXPECT_FALSE(f.is_symlink()) << f.path();
+  // Everything `rig run scenarios/` takes (folders recurse, suites expand) is a valid scenario:
+  // nothing else under scenarios/ is named .toml (the drift models are .model files).
+  l = run(rig_plain(std::string("run ") + RIG_SOURCE_DIR + "/scenarios --list --shared " + shared.string()));
+  EXPECT_EQ(l.code, 0) << l.out;
+  EXPECT_EQ(l.out.find("invalid"), std::string::npos) << l.out;
 }
 
 TEST_F(LabCli, RepeatUntilFailAndStopOnFailure) {
