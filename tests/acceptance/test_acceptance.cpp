@@ -101,16 +101,10 @@ const std::vector<std::string> kCases = {"good board", "constant-output", "stale
                                          "resetting:30001", "sporadic:1e-5", "saturating:83", "IEEE-754 board",
                                          "clock lie", "over-smoothing", "no filtering"};
 
-std::string test_name(std::string c) {
-  for (char& ch : c)
-    if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
-  return c;
-}
-
 class AcceptanceSet : public ::testing::TestWithParam<std::string> {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("rig-acceptance-" + std::to_string(::getpid()) + "-" + test_name(GetParam()));
+    dir_ = fs::temp_directory_path() / ("rig-acceptance-" + std::to_string(::getpid()) + "-" + rig::test::param_name(GetParam()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }
@@ -272,6 +266,6 @@ TEST(FreshExam, ASeedBeyondWhatIsStoredIsRefused) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Cases, AcceptanceSet, ::testing::ValuesIn(kCases),
-                         [](const ::testing::TestParamInfo<std::string>& i) { return test_name(i.param); });
+                         [](const ::testing::TestParamInfo<std::string>& i) { return rig::test::param_name(i.param); });
 
 }  // namespace

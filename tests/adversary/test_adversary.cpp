@@ -94,16 +94,10 @@ const std::vector<std::string> kAdversaries = {
 
 std::string base_name(const std::string& mutant) { return mutant.substr(0, mutant.find(':')); }
 
-std::string test_name(std::string c) {
-  for (char& ch : c)
-    if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
-  return c;
-}
-
 class Adversary : public ::testing::TestWithParam<std::string> {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("rig-adversary-" + std::to_string(::getpid()) + "-" + test_name(GetParam()));
+    dir_ = fs::temp_directory_path() / ("rig-adversary-" + std::to_string(::getpid()) + "-" + rig::test::param_name(GetParam()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }
@@ -289,6 +283,6 @@ TEST_P(Adversary, IsRejectedByTheDocumentedCriterion) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Mutants, Adversary, ::testing::ValuesIn(kAdversaries),
-                         [](const ::testing::TestParamInfo<std::string>& i) { return test_name(i.param); });
+                         [](const ::testing::TestParamInfo<std::string>& i) { return rig::test::param_name(i.param); });
 
 }  // namespace

@@ -4,6 +4,7 @@
 // tests/adversary.
 #pragma once
 
+#include <cctype>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -26,6 +27,14 @@ inline std::vector<std::string> table_cells(const std::string& line) {
     }
   }
   return out;
+}
+
+// A table row's name as a GoogleTest parameter name: every character but letters and digits
+// becomes '_' ("IEEE-754 board" -> "IEEE_754_board", "ulp-late" -> "ulp_late").
+inline std::string param_name(std::string c) {
+  for (char& ch : c)
+    if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
+  return c;
 }
 
 struct DocTable {
