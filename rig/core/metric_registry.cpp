@@ -227,7 +227,7 @@ std::vector<MetricDef> build_registry() {
        "FILTERED cycles < ceil(modelled C3x cycles of the batch / 2): the cycle model counts a straight-line routine "
        "without parallel instructions, and no routine does the same arithmetic in under half of it (two operations a "
        "cycle at best); C3x arithmetic only; detail `first`", {{"cycles_below_floor_max", B::upper}}, 0.0});
-  add({"end_state_mismatch", G::health, U::events, S::stream,
+  add({"end_state_mismatch", G::health, U::fields, S::stream,
        "fields of the STATUS after the stream that are not what a correct board holds",
        "state READY (FAULT exactly when the model latched a fault), next_index = samples sent (mod 2^32), boot_count "
        "= HELLO's before the stream, fault_flags = `modelled_fault_flags`; detail `wrong`",
@@ -359,6 +359,7 @@ Unit unit_for(UnitRule rule, std::string_view u) {
     case U::restarts: return {"restarts"};
     case U::frames: return {"frames"};
     case U::events: return {"events"};
+    case U::fields: return {"fields"};
     case U::samples_per_second: return {"samples/s"};
     case U::milliseconds: return {"ms"};
     case U::nats: return {"nats"};

@@ -39,7 +39,7 @@ enum class UnitRule {
   signal,              // u
   signal_squared,      // u^2, e.g. (deg/s)^2
   angle_random_walk,   // u = A/s: A/sqrt(h) (x 60); u = A/h: A/sqrt(h) (/ 60); else u*sqrt(s)
-  seconds, hertz, degrees, cycles, samples, resets, restarts, frames, events, samples_per_second,
+  seconds, hertz, degrees, cycles, samples, resets, restarts, frames, events, fields, samples_per_second,
   milliseconds, nats, bitmask,
 };
 struct Unit {
